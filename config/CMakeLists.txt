@@ -1,0 +1,6 @@
+file(GLOB_RECURSE cfgs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.yaml ${CMAKE_CURRENT_SOURCE_DIR}/*.dbc)
+foreach(f ${cfgs})
+  file(RELATIVE_PATH rel ${CMAKE_CURRENT_SOURCE_DIR} ${f})
+  get_filename_component(dir ${rel} DIRECTORY)
+  install(FILES ${f} DESTINATION ${CMAKE_INSTALL_SYSCONFDIR}/liwo/${dir})
+endforeach()

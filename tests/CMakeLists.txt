@@ -1,0 +1,62 @@
+# Tests: each tests/<label>/NAME_test.cpp is one GoogleTest executable whose cases carry CTest label <label>
+# (unit, integration, concurrency, vm). Fuzz targets: tests/fuzz/NAME_fuzz.cpp. Benchmarks: tests/bench/*.cpp.
+include(GoogleTest)
+
+add_library(liwo_test_common INTERFACE)
+target_include_directories(liwo_test_common INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/common)
+target_compile_definitions(liwo_test_common INTERFACE
+  LIWO_SHARED_DATA_DIR="${LIWO_SHARED_DATA_DIR}"
+  LIWO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  LIWO_BINARY_DIR="${CMAKE_BINARY_DIR}")
+target_link_libraries(liwo_test_common INTERFACE liwo_core liwo_drivers liwo_warnings GTest::gmock)
+if(TARGET liwo_tools)
+  target_link_libraries(liwo_test_common INTERFACE liwo_tools)
+endif()
+if(TARGET liwo_daemon)
+  target_link_libraries(liwo_test_common INTERFACE liwo_daemon)
+endif()
+
+foreach(label unit integration concurrency vm)
+  file(GLOB test_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${label}/*_test.cpp)
+  foreach(src ${test_srcs})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE liwo_test_common GTest::gmock_main)
+    # PRE_TEST: discovery at ctest time, so sanitizer builds don't run every binary at link time.
+    gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
+      PROPERTIES LABELS ${label} ENVIRONMENT "LIWO_BINARY_DIR=${CMAKE_BINARY_DIR}")
+  endforeach()
+endforeach()
+
+# Fuzz targets: with clang and LIWO_BUILD_FUZZERS, real libFuzzer binaries; otherwise a replay driver runs the
+# kept corpus plus deterministic mutations of it as an ordinary test (label fuzz).
+file(GLOB fuzz_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/*_fuzz.cpp)
+foreach(src ${fuzz_srcs})
+  get_filename_component(name ${src} NAME_WE)
+  string(REGEX REPLACE "_fuzz$" "" corpus ${name})
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE liwo_core liwo_drivers liwo_warnings)
+  if(TARGET liwo_tools)
+    target_link_libraries(${name} PRIVATE liwo_tools)
+  endif()
+  if(TARGET liwo_daemon)
+    target_link_libraries(${name} PRIVATE liwo_daemon)
+  endif()
+  if(LIWO_BUILD_FUZZERS)
+    target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  else()
+    target_sources(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/replay_driver.cpp)
+    add_test(NAME fuzz_replay.${corpus} COMMAND ${name} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${corpus})
+    set_tests_properties(fuzz_replay.${corpus} PROPERTIES LABELS fuzz)
+  endif()
+endforeach()
+
+if(LIWO_BUILD_BENCHMARKS)
+  file(GLOB bench_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*_bench.cpp)
+  foreach(src ${bench_srcs})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE liwo_test_common benchmark::benchmark_main)
+  endforeach()
+endif()
