@@ -42,3 +42,24 @@ TEST(RightQuaternionManifold, PlusIsRightMultiplicationAndMinusInverts) {
 
 }  // namespace
 }  // namespace liwo
+
+namespace liwo {
+namespace {
+TEST(StateBlocks, RoundTripsNavState) {
+  NavState x;
+  x.t_ns = 42;
+  x.p = {1, 2, 3};
+  x.q = Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY()));
+  x.v = {4, 5, 6};
+  x.ba = {0.1, 0.2, 0.3};
+  x.bg = {0.01, 0.02, 0.03};
+  const NavState y = StateBlocks::fromState(x).toState();
+  EXPECT_EQ(y.t_ns, 42);
+  EXPECT_TRUE(y.p.isApprox(x.p));
+  EXPECT_TRUE(y.q.isApprox(x.q));
+  EXPECT_TRUE(y.v.isApprox(x.v));
+  EXPECT_TRUE(y.ba.isApprox(x.ba));
+  EXPECT_TRUE(y.bg.isApprox(x.bg));
+}
+}  // namespace
+}  // namespace liwo

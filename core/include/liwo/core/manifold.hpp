@@ -9,6 +9,7 @@
 #include <ceres/manifold.h>
 
 #include "liwo/core/so3.hpp"
+#include "liwo/core/types.hpp"
 
 namespace liwo {
 
@@ -40,6 +41,37 @@ class RightQuaternionManifold final : public ceres::Manifold {
     J.setZero();
     J.leftCols<3>().setIdentity();
     return true;
+  }
+};
+
+// The five Ceres parameter blocks of one NavState, in the layout above. Residuals take pointers into these.
+struct StateBlocks {
+  double p[3] = {0, 0, 0};
+  double q[4] = {0, 0, 0, 1};  // x, y, z, w
+  double v[3] = {0, 0, 0};
+  double ba[3] = {0, 0, 0};
+  double bg[3] = {0, 0, 0};
+  int64_t t_ns = 0;
+
+  static StateBlocks fromState(const NavState& x) {
+    StateBlocks b;
+    b.t_ns = x.t_ns;
+    Eigen::Map<Eigen::Vector3d>(b.p) = x.p;
+    Eigen::Map<Eigen::Quaterniond>(b.q) = x.q.normalized();
+    Eigen::Map<Eigen::Vector3d>(b.v) = x.v;
+    Eigen::Map<Eigen::Vector3d>(b.ba) = x.ba;
+    Eigen::Map<Eigen::Vector3d>(b.bg) = x.bg;
+    return b;
+  }
+  NavState toState() const {
+    NavState x;
+    x.t_ns = t_ns;
+    x.p = Eigen::Map<const Eigen::Vector3d>(p);
+    x.q = Eigen::Map<const Eigen::Quaterniond>(q).normalized();
+    x.v = Eigen::Map<const Eigen::Vector3d>(v);
+    x.ba = Eigen::Map<const Eigen::Vector3d>(ba);
+    x.bg = Eigen::Map<const Eigen::Vector3d>(bg);
+    return x;
   }
 };
 
