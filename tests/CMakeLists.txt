@@ -22,6 +22,22 @@ foreach(label unit integration concurrency vm)
     get_filename_component(name ${src} NAME_WE)
     add_executable(${name} ${src})
     target_link_libraries(${name} PRIVATE liwo_test_common GTest::gmock_main)
+    if(label STREQUAL "vm")
+      # One test vm.NAME: run-in-vm.sh runs the binary on this host's vcan0, or in a QEMU guest that has one
+      # (plain discovery would only skip here). Extra guest files: tests/vm/NAME.files, one path per line.
+      set(vm_files "")
+      if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/vm/${name}.files)
+        set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/vm/${name}.files)
+        file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/vm/${name}.files lines)
+        foreach(f ${lines})
+          list(APPEND vm_files --file ${CMAKE_SOURCE_DIR}/${f})
+        endforeach()
+      endif()
+      add_test(NAME vm.${name} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm/run-in-vm.sh ${vm_files} $<TARGET_FILE:${name}>)
+      set_tests_properties(vm.${name} PROPERTIES LABELS vm TIMEOUT 300
+        ENVIRONMENT "LIWO_BINARY_DIR=${CMAKE_BINARY_DIR}")
+      continue()
+    endif()
     # PRE_TEST: discovery at ctest time, so sanitizer builds don't run every binary at link time.
     gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
       PROPERTIES LABELS ${label} ENVIRONMENT "LIWO_BINARY_DIR=${CMAKE_BINARY_DIR}")
