@@ -1,0 +1,125 @@
+#pragma once
+// liwod's configuration: one YAML file loaded into plain structs and validated before anything starts.
+// Every problem is reported with the dotted key it concerns; unknown keys are errors (a typo must never fall
+// back silently to a default). The schema is documented in docs/daemon.md.
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <liwo/core/types.hpp>
+#include <map>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace liwo::daemon {
+
+enum class Mode { kLidar, kLio, kLiwo };  // LiDAR only, LiDAR+IMU, LiDAR+IMU+wheel
+enum class ReturnMode { kStrongest, kLast, kDual };
+enum class WheelKind { kPulse, kSpeed };  // CAN carries tick counters or wheel speeds
+
+struct LidarConfig {
+  std::string model = "VLP-16";
+  std::string bind_address = "0.0.0.0";
+  uint16_t port = 2368;
+  std::string allowed_source;  // IPv4 sender accepted; empty = any
+  ReturnMode return_mode = ReturnMode::kStrongest;
+  double cut_azimuth_deg = 0.0;  // where one rotation ends and the next begins
+  int slices = 1;                // sub-sweeps per rotation handed to the estimator
+};
+
+struct ImuConfig {
+  bool enabled = false;  // true when the file has a sensors.imu section
+  uint16_t port = 0;
+  std::string allowed_source;
+};
+
+struct WheelSignal {
+  std::string message;  // DBC message (BO_) name
+  std::string signal;   // DBC signal (SG_) name
+};
+
+struct CanConfig {
+  bool enabled = false;  // true when the file has a sensors.can section
+  std::string iface = "can0";
+  std::filesystem::path dbc;  // resolved against the config file's folder
+  WheelKind kind = WheelKind::kSpeed;
+  WheelSignal left;
+  WheelSignal right;
+  double ticks_per_rev = 0.0;  // pulse kind only
+  double diameter_left_m = 0.0;
+  double diameter_right_m = 0.0;
+  double track_width_m = 0.0;
+};
+
+struct NoiseConfig {
+  double acc_noise_density = 2.0e-3;      // m/s^2/sqrt(Hz)
+  double gyro_noise_density = 1.7e-4;     // rad/s/sqrt(Hz)
+  double acc_bias_random_walk = 3.0e-3;   // m/s^3/sqrt(Hz)
+  double gyro_bias_random_walk = 2.0e-5;  // rad/s^2/sqrt(Hz)
+  double wheel_speed_noise_mps = 0.05;    // per wheel
+  double lidar_point_noise_m = 0.05;      // range noise used to weight point-to-plane residuals
+};
+
+struct DdsConfig {
+  int domain = 0;
+  std::string odometry_topic = "rt/liwo/odometry";
+  std::string pose_topic = "rt/liwo/pose";
+  std::string status_topic = "rt/liwo/status";
+  std::string frame_id = "odom";            // header.frame_id of odometry and pose
+  std::string child_frame_id = "imu_link";  // the estimated body (the IMU frame)
+};
+
+struct ThreadConfig {
+  int priority = 0;       // SCHED_FIFO priority 1..99; 0 = leave SCHED_OTHER
+  std::vector<int> cpus;  // allowed CPUs; empty = any
+};
+
+// Threads that can be tuned, by their config name.
+inline constexpr std::array<std::string_view, 5> kThreadNames = {"lidar_rx", "imu_rx", "can_rx", "estimator",
+                                                                 "publisher"};
+
+struct ThreadsConfig {
+  bool lock_memory = false;  // mlockall(MCL_CURRENT|MCL_FUTURE) at start (needs CAP_IPC_LOCK)
+  std::map<std::string, ThreadConfig, std::less<>> by_name;  // only names from kThreadNames
+  const ThreadConfig& of(std::string_view name) const;       // default ThreadConfig when not configured
+};
+
+struct LoggingConfig {
+  std::string level = "info";         // spdlog level name
+  std::filesystem::path latency_csv;  // per-sweep latency stamps; empty = off
+};
+
+struct Config {
+  LidarConfig lidar;
+  ImuConfig imu;
+  CanConfig can;
+  Extrinsics extrinsics;
+  NoiseConfig noise;
+  Mode mode = Mode::kLio;
+  int deadline_ms = 100;
+  DdsConfig dds;
+  ThreadsConfig threads;
+  LoggingConfig logging;
+};
+
+struct ConfigError {
+  std::string key;      // dotted path, e.g. "sensors.lidar.port"; empty for whole-file problems
+  std::string problem;  // what is wrong and what is expected
+  std::string str() const { return key.empty() ? problem : key + ": " + problem; }
+};
+
+struct ConfigResult {
+  Config config;  // meaningful only when errors is empty
+  std::vector<ConfigError> errors;
+  bool ok() const { return errors.empty(); }
+};
+
+// Parses YAML text; relative file paths in it are resolved against base_dir. Never throws.
+ConfigResult parseConfig(std::string_view yaml_text, const std::filesystem::path& base_dir);
+// Reads and parses a file (an unreadable file is reported as an error). Never throws.
+ConfigResult loadConfig(const std::filesystem::path& file);
+
+std::string_view modeName(Mode mode);
+std::string_view returnModeName(ReturnMode mode);
+
+}  // namespace liwo::daemon

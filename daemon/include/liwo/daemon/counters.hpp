@@ -1,0 +1,50 @@
+#pragma once
+// Event counters shared by all pipeline threads: each is written with relaxed atomic increments (ordering does
+// not matter for totals) and read by the status report.
+#include <atomic>
+#include <cstdint>
+
+namespace liwo::daemon {
+
+struct CountersSnapshot {
+  uint64_t lidar_packets = 0;
+  uint64_t lidar_rejected = 0;  // wrong source, malformed
+  uint64_t sweeps_received = 0;
+  uint64_t sweeps_dropped = 0;  // sweep queue overflow (oldest dropped) or no free buffer
+  uint64_t sweeps_processed = 0;
+  uint64_t imu_received = 0;
+  uint64_t imu_rejected = 0;
+  uint64_t imu_overflows = 0;  // IMU queue full: an error, the queue is sized for seconds
+  uint64_t wheel_received = 0;
+  uint64_t wheel_rejected = 0;
+  uint64_t wheel_overflows = 0;
+  uint64_t deadline_misses = 0;
+  uint64_t publish_errors = 0;
+};
+
+struct Counters {
+  std::atomic<uint64_t> lidar_packets{0};
+  std::atomic<uint64_t> lidar_rejected{0};
+  std::atomic<uint64_t> sweeps_received{0};
+  std::atomic<uint64_t> sweeps_dropped{0};
+  std::atomic<uint64_t> sweeps_processed{0};
+  std::atomic<uint64_t> imu_received{0};
+  std::atomic<uint64_t> imu_rejected{0};
+  std::atomic<uint64_t> imu_overflows{0};
+  std::atomic<uint64_t> wheel_received{0};
+  std::atomic<uint64_t> wheel_rejected{0};
+  std::atomic<uint64_t> wheel_overflows{0};
+  std::atomic<uint64_t> deadline_misses{0};
+  std::atomic<uint64_t> publish_errors{0};
+
+  static void bump(std::atomic<uint64_t>& c, uint64_t n = 1) { c.fetch_add(n, std::memory_order_relaxed); }
+
+  CountersSnapshot snapshot() const {
+    const auto r = [](const std::atomic<uint64_t>& c) { return c.load(std::memory_order_relaxed); };
+    return {r(lidar_packets),   r(lidar_rejected),  r(sweeps_received), r(sweeps_dropped), r(sweeps_processed),
+            r(imu_received),    r(imu_rejected),    r(imu_overflows),   r(wheel_received), r(wheel_rejected),
+            r(wheel_overflows), r(deadline_misses), r(publish_errors)};
+  }
+};
+
+}  // namespace liwo::daemon

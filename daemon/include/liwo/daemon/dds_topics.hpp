@@ -1,0 +1,45 @@
+#pragma once
+// The three DDS topics liwod writes, their IDL types (compiled by idlc from daemon/idl/) and their QoS, in one
+// place so the publisher, liwo-echo and the tests cannot disagree. Rationale: docs/dds.md.
+#include <dds/dds.h>
+
+#include <array>
+#include <cstdint>
+#include <liwo/core/types.hpp>
+#include <string_view>
+
+#include "liwo_status.h"
+#include "ros2_msgs.h"
+
+namespace liwo::daemon {
+
+enum class TopicKind {
+  kOdometry,  // nav_msgs/msg/Odometry: reliable, keep-last 10, volatile
+  kPose,      // geometry_msgs/msg/PoseStamped: best-effort, keep-last 1, volatile
+  kStatus,    // liwo::msg::Status: reliable, keep-last 1, transient-local (late joiners get the last report)
+};
+
+const dds_topic_descriptor_t* topicDescriptor(TopicKind kind);
+// A new QoS object for writers and readers of `kind`; release it with dds_delete_qos.
+dds_qos_t* createTopicQos(TopicKind kind);
+std::string_view topicKindName(TopicKind kind);
+
+// One odometry output, already in the ROS message's frames: pose of the body in frame_id, twist in the body.
+struct OdometryOut {
+  int64_t t_ns = 0;
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond q = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d v_body_mps = Eigen::Vector3d::Zero();
+  Eigen::Vector3d w_body_radps = Eigen::Vector3d::Zero();
+  std::array<double, 36> pose_cov{};  // row-major 6x6 over (x y z rx ry rz), as in ROS
+  std::array<double, 36> twist_cov{};
+};
+
+// From the estimator's state (world-frame velocity) and the bias-corrected gyro rate of the body.
+OdometryOut toOdometry(const NavState& x, const Eigen::Vector3d& gyro_radps);
+
+// Nanoseconds to builtin_interfaces/Time (seconds floored, so nanosec stays in [0, 1e9)).
+builtin_interfaces_msg_dds__Time_ toRosTime(int64_t t_ns);
+int64_t fromRosTime(const builtin_interfaces_msg_dds__Time_& t);
+
+}  // namespace liwo::daemon

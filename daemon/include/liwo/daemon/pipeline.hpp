@@ -1,0 +1,136 @@
+#pragma once
+// The daemon's thread layout: receiver threads -> SPSC queues -> estimator thread -> publisher. The stages are
+// slots (std::function) filled by whoever owns that code (drivers, core estimator, DDS publisher); the
+// pipeline owns the threads, queues, counters, timing, systemd notifications and the status report.
+#include <cstdio>
+#include <functional>
+#include <liwo/core/types.hpp>
+#include <liwo/daemon/config.hpp>
+#include <liwo/daemon/counters.hpp>
+#include <liwo/daemon/dds_topics.hpp>
+#include <liwo/daemon/notifier.hpp>
+#include <liwo/daemon/queues.hpp>
+#include <liwo/daemon/status.hpp>
+#include <optional>
+#include <span>
+#include <stop_token>
+#include <string>
+#include <thread>
+#include <vector>
+
+namespace liwo::daemon {
+
+// What a LiDAR receiver thread uses: buffers for sweeps plus the counters it must keep.
+class SweepInlet {
+ public:
+  SweepInlet(SweepChannel& channel, Counters& counters) : channel_(channel), counters_(counters) {}
+  SweepSlot* acquire() { return channel_.acquire(); }  // nullptr: no buffer free, skip this sweep (counted)
+  void commit(SweepSlot* slot);                        // stamps received_ns if unset
+  void packet(bool accepted) { Counters::bump(accepted ? counters_.lidar_packets : counters_.lidar_rejected); }
+
+ private:
+  SweepChannel& channel_;
+  Counters& counters_;
+};
+
+// What an IMU or wheel receiver uses. push() never drops silently: a full queue is counted and logged.
+template <class T>
+class SampleInlet {
+ public:
+  SampleInlet(SampleQueue<T>& q, std::atomic<uint64_t>& received, std::atomic<uint64_t>& overflows,
+              std::atomic<uint64_t>& rejected, const char* name)
+      : q_(q), received_(received), overflows_(overflows), rejected_(rejected), name_(name) {}
+  bool push(const T& sample);
+  void rejected() { Counters::bump(rejected_); }
+
+ private:
+  SampleQueue<T>& q_;
+  std::atomic<uint64_t>& received_;
+  std::atomic<uint64_t>& overflows_;
+  std::atomic<uint64_t>& rejected_;
+  const char* name_;
+};
+
+struct Inlets {
+  SweepInlet lidar;
+  SampleInlet<ImuSample> imu;
+  SampleInlet<WheelSample> wheel;
+};
+
+// One estimator call: a sweep (or nullptr when only inertial/wheel data arrived meanwhile) plus every IMU and
+// wheel sample received since the previous call, in arrival order.
+struct EstimatorInput {
+  const Sweep* sweep = nullptr;
+  std::span<const ImuSample> imu;
+  std::span<const WheelSample> wheel;
+};
+
+struct EstimatorOutput {
+  EstimatorState state = EstimatorState::kInitialising;
+  std::optional<OdometryOut> odometry;  // set when this call produced a state to publish
+  std::string message;                  // optional note for the status report
+};
+
+struct PipelineSlots {
+  // Receivers run on their own thread and must return within ~100 ms once the token asks them to stop.
+  std::function<void(std::stop_token, SweepInlet&)> lidar;
+  std::function<void(std::stop_token, SampleInlet<ImuSample>&)> imu;
+  std::function<void(std::stop_token, SampleInlet<WheelSample>&)> wheel;
+  // Called on the estimator thread.
+  std::function<EstimatorOutput(const EstimatorInput&)> estimator;
+  std::function<bool(const OdometryOut&)> publish;  // odometry and pose; false = write failed
+  std::function<void(const StatusReport&)> report;  // every report period
+};
+
+struct PipelineOptions {
+  size_t sweep_capacity = 4;
+  size_t sweep_points_reserve = 200000;
+  size_t imu_capacity = 8192;    // > 8 s at 1 kHz
+  size_t wheel_capacity = 4096;  // > 20 s at 200 Hz
+  int64_t report_period_ns = 1'000'000'000;
+  int64_t wait_timeout_ns = 20'000'000;  // estimator wake-up without data: stop checks, watchdog, reports
+};
+
+class Pipeline {
+ public:
+  Pipeline(const Config& cfg, PipelineSlots slots, Notifier& notifier, PipelineOptions opt = {});
+  ~Pipeline();
+  Pipeline(const Pipeline&) = delete;
+  Pipeline& operator=(const Pipeline&) = delete;
+
+  // Slots the config's mode needs but that are empty, e.g. {"lidar receiver", "estimator"}.
+  std::vector<std::string> missingSlots() const;
+  // Starts the threads; false (nothing started) when slots are missing.
+  bool start();
+  // Asks every thread to stop and joins them; idempotent.
+  void stop();
+
+  const Counters& counters() const { return counters_; }
+  bool ready() const { return ready_.load(std::memory_order_acquire); }
+
+ private:
+  void estimatorLoop(std::stop_token st);
+  bool sensorsSeen() const;
+  StatusReport makeReport(int64_t now_ns, double period_s);
+
+  Config cfg_;
+  PipelineSlots slots_;
+  Notifier& notifier_;
+  PipelineOptions opt_;
+  Counters counters_;
+  SweepChannel sweeps_;
+  SampleQueue<ImuSample> imu_q_;
+  SampleQueue<WheelSample> wheel_q_;
+  Inlets inlets_;
+  std::vector<std::jthread> threads_;
+  std::atomic<bool> ready_{false};
+  // Estimator-thread state.
+  LatencyWindow latency_;
+  EstimatorState state_ = EstimatorState::kInitialising;
+  std::string estimator_message_;
+  StageStamps last_;
+  CountersSnapshot prev_;
+  std::FILE* latency_csv_ = nullptr;
+};
+
+}  // namespace liwo::daemon

@@ -1,0 +1,153 @@
+// liwod: the real-time LiDAR-inertial-wheel odometry daemon.
+//   liwod --config FILE [--check-config]
+// Exit codes: 0 clean stop (or config OK with --check-config), 1 runtime failure (or config invalid with
+// --check-config), 69 this build lacks a pipeline stage the config needs, 78 config invalid.
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
+#include <condition_variable>
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <liwo/daemon/config.hpp>
+#include <liwo/daemon/notifier.hpp>
+#include <liwo/daemon/pipeline.hpp>
+#include <liwo/daemon/publisher.hpp>
+#include <liwo/daemon/signals.hpp>
+#include <liwo/daemon/threads.hpp>
+#include <memory>
+#include <mutex>
+#include <thread>
+
+namespace {
+
+using namespace liwo::daemon;
+
+constexpr int kExitNotWired = 69;  // EX_UNAVAILABLE
+constexpr int kExitConfig = 78;    // EX_CONFIG
+
+// The sensor receivers and the estimator, from liwo_drivers and liwo_core.
+// NOT WIRED YET: the lead fills these slots once the drivers and the estimator land; until then liwod refuses
+// to run (it must never publish odometry that was not estimated from real sensor data).
+void wireSensorsAndEstimator(const Config& /*cfg*/, PipelineSlots& /*slots*/) {}
+
+void setupLogging(const std::string& level) {
+  auto logger = spdlog::stderr_color_mt("liwod");
+  // Under systemd, journald stamps each line itself and maps the <N> prefix to the priority.
+  if (std::getenv("JOURNAL_STREAM") != nullptr)
+    logger->set_pattern("%v");
+  else
+    logger->set_pattern("%Y-%m-%d %H:%M:%S.%e [%^%l%$] %v");
+  logger->set_level(spdlog::level::from_str(level));
+  spdlog::set_default_logger(logger);
+}
+
+// Runs `stop` and exits hard if it does not finish within `limit` (a receiver ignoring its stop token must not
+// keep a SIGTERM waiting until systemd's SIGKILL).
+void stopWithin(std::chrono::milliseconds limit, const std::function<void()>& stop) {
+  std::mutex m;
+  std::condition_variable cv;
+  bool done = false;
+  std::thread guard([&] {
+    std::unique_lock lock(m);
+    if (!cv.wait_for(lock, limit, [&] { return done; })) {
+      spdlog::critical("shutdown took longer than {} ms, exiting hard", limit.count());
+      spdlog::shutdown();
+      std::_Exit(1);
+    }
+  });
+  stop();
+  {
+    std::lock_guard lock(m);
+    done = true;
+  }
+  cv.notify_one();
+  guard.join();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"liwod: real-time LiDAR-inertial-wheel odometry daemon"};
+  std::string config_path;
+  bool check_only = false;
+  app.add_option("--config", config_path, "YAML configuration file")->required();
+  app.add_flag("--check-config", check_only, "validate the configuration, print OK or the errors, and exit");
+  CLI11_PARSE(app, argc, argv);
+
+  const ConfigResult loaded = loadConfig(config_path);
+  if (check_only) {
+    if (loaded.ok()) {
+      std::cout << "OK\n";
+      return 0;
+    }
+    for (const auto& e : loaded.errors) std::cout << config_path << ": " << e.str() << "\n";
+    return 1;
+  }
+
+  setupLogging(loaded.ok() ? loaded.config.logging.level : "info");
+  Notifier notifier;
+  if (!loaded.ok()) {
+    for (const auto& e : loaded.errors) spdlog::error("{}: {}", config_path, e.str());
+    notifier.status("invalid configuration");
+    return kExitConfig;
+  }
+  const Config& cfg = loaded.config;
+  SignalWaiter signals;  // before any thread starts, so all threads inherit the blocked mask
+
+  PipelineSlots slots;
+  wireSensorsAndEstimator(cfg, slots);
+  std::unique_ptr<Publisher> publisher;
+  slots.publish = [&publisher](const OdometryOut& o) {
+    return publisher->publishOdometry(o) && publisher->publishPose(o);
+  };
+  slots.report = [&publisher](const StatusReport& r) {
+    if (!publisher->publishStatus(r)) spdlog::warn("status write failed");
+    spdlog::info("{}", statusLine(r));
+  };
+  Pipeline pipeline(cfg, slots, notifier);
+  if (const auto missing = pipeline.missingSlots(); !missing.empty()) {
+    std::string list;
+    for (const auto& m : missing) list += (list.empty() ? "" : ", ") + m;
+    spdlog::critical(
+        "this build of liwod has no {} wired in yet; refusing to run without real sensor data "
+        "and a real estimator (mode {})",
+        list, modeName(cfg.mode));
+    notifier.status("not wired: " + list);
+    return kExitNotWired;
+  }
+
+  if (cfg.threads.lock_memory)
+    if (const std::string err = lockMemory(); !err.empty()) spdlog::error("{}", err);
+  try {
+    publisher = std::make_unique<Publisher>(cfg.dds);
+  } catch (const std::exception& e) {
+    spdlog::critical("{}", e.what());
+    return 1;
+  }
+  spdlog::info("liwod starting: mode {}, lidar {} on {}:{}, DDS domain {} topic {}", modeName(cfg.mode),
+               cfg.lidar.model, cfg.lidar.bind_address, cfg.lidar.port, cfg.dds.domain, cfg.dds.odometry_topic);
+  notifier.status("waiting for sensors");
+  if (!pipeline.start()) {
+    spdlog::critical("pipeline failed to start");
+    return 1;
+  }
+
+  for (;;) {
+    const int sig = signals.wait(std::chrono::milliseconds(500));
+    if (sig == 0) continue;
+    if (SignalWaiter::isShutdown(sig)) {
+      spdlog::info("signal {}: stopping", sig);
+      break;
+    }
+    spdlog::info("signal {} ignored", sig);
+  }
+  notifier.stopping();
+  stopWithin(std::chrono::milliseconds(900), [&] { pipeline.stop(); });
+  publisher.reset();
+  spdlog::info("stopped: {} sweeps processed, {} dropped, {} deadline misses",
+               pipeline.counters().sweeps_processed.load(), pipeline.counters().sweeps_dropped.load(),
+               pipeline.counters().deadline_misses.load());
+  return 0;
+}

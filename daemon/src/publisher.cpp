@@ -1,0 +1,142 @@
+// DDS writers of liwod. Samples borrow our strings (dds_write serialises before returning), so a write
+// allocates nothing on our side.
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <liwo/daemon/publisher.hpp>
+#include <stdexcept>
+
+namespace liwo::daemon {
+
+namespace {
+
+dds_entity_t checked(dds_entity_t e, const char* what) {
+  if (e < 0) throw std::runtime_error(fmt::format("DDS {} failed: {}", what, dds_strretcode(e)));
+  return e;
+}
+
+dds_entity_t makeWriter(dds_entity_t participant, TopicKind kind, const std::string& name) {
+  dds_qos_t* qos = createTopicQos(kind);
+  const dds_entity_t topic = dds_create_topic(participant, topicDescriptor(kind), name.c_str(), qos, nullptr);
+  if (topic < 0) {
+    dds_delete_qos(qos);
+    checked(topic, "create_topic");
+  }
+  const dds_entity_t writer = dds_create_writer(participant, topic, qos, nullptr);
+  dds_delete_qos(qos);
+  return checked(writer, "create_writer");
+}
+
+geometry_msgs_msg_dds__Pose_ toRosPose(const OdometryOut& o) {
+  geometry_msgs_msg_dds__Pose_ pose{};
+  pose.position_ = {o.p.x(), o.p.y(), o.p.z()};
+  pose.orientation_ = {o.q.x(), o.q.y(), o.q.z(), o.q.w()};
+  return pose;
+}
+
+liwo_msg_EstimatorState toIdl(EstimatorState s) {
+  switch (s) {
+    case EstimatorState::kInitialising:
+      return liwo_msg_INITIALISING;
+    case EstimatorState::kTracking:
+      return liwo_msg_TRACKING;
+    case EstimatorState::kDegraded:
+      return liwo_msg_DEGRADED;
+    case EstimatorState::kLost:
+      return liwo_msg_LOST;
+  }
+  return liwo_msg_LOST;
+}
+
+}  // namespace
+
+Publisher::Publisher(const DdsConfig& cfg) : frame_id_(cfg.frame_id), child_frame_id_(cfg.child_frame_id) {
+  participant_ = checked(dds_create_participant(static_cast<dds_domainid_t>(cfg.domain), nullptr, nullptr),
+                         "create_participant");
+  try {
+    odom_writer_ = makeWriter(participant_, TopicKind::kOdometry, cfg.odometry_topic);
+    pose_writer_ = makeWriter(participant_, TopicKind::kPose, cfg.pose_topic);
+    status_writer_ = makeWriter(participant_, TopicKind::kStatus, cfg.status_topic);
+  } catch (...) {
+    dds_delete(participant_);
+    throw;
+  }
+}
+
+Publisher::~Publisher() {
+  dds_delete(participant_);
+}  // deletes topics and writers with it
+
+bool Publisher::publishOdometry(const OdometryOut& o) {
+  nav_msgs_msg_dds__Odometry_ msg{};
+  msg.header_.stamp_ = toRosTime(o.t_ns);
+  msg.header_.frame_id_ = const_cast<char*>(frame_id_.c_str());
+  msg.child_frame_id_ = const_cast<char*>(child_frame_id_.c_str());
+  msg.pose_.pose_ = toRosPose(o);
+  std::copy(o.pose_cov.begin(), o.pose_cov.end(), msg.pose_.covariance_);
+  msg.twist_.twist_.linear_ = {o.v_body_mps.x(), o.v_body_mps.y(), o.v_body_mps.z()};
+  msg.twist_.twist_.angular_ = {o.w_body_radps.x(), o.w_body_radps.y(), o.w_body_radps.z()};
+  std::copy(o.twist_cov.begin(), o.twist_cov.end(), msg.twist_.covariance_);
+  return dds_write(odom_writer_, &msg) == DDS_RETCODE_OK;
+}
+
+bool Publisher::publishPose(const OdometryOut& o) {
+  geometry_msgs_msg_dds__PoseStamped_ msg{};
+  msg.header_.stamp_ = toRosTime(o.t_ns);
+  msg.header_.frame_id_ = const_cast<char*>(frame_id_.c_str());
+  msg.pose_ = toRosPose(o);
+  return dds_write(pose_writer_, &msg) == DDS_RETCODE_OK;
+}
+
+bool Publisher::publishStatus(const StatusReport& r) {
+  constexpr size_t kMaxSensors = 8;  // the IDL bound
+  liwo_msg_SensorRate sensors[kMaxSensors]{};
+  const size_t n = std::min(r.sensors.size(), kMaxSensors);
+  for (size_t i = 0; i < n; ++i) {
+    const SensorReport& s = r.sensors[i];
+    sensors[i] = {
+        const_cast<char*>(s.name.c_str()), s.rate_hz, s.received, s.dropped, s.queue_depth, s.queue_capacity};
+  }
+  const std::string mode(modeName(r.mode));
+  liwo_msg_Status msg{};
+  msg.stamp_ns = r.stamp_ns;
+  msg.state = toIdl(r.state);
+  msg.mode = const_cast<char*>(mode.c_str());
+  msg.sensors = {static_cast<uint32_t>(kMaxSensors), static_cast<uint32_t>(n), sensors, false};
+  msg.sweeps_processed = r.sweeps_processed;
+  msg.sweeps_dropped = r.sweeps_dropped;
+  msg.deadline_misses = r.deadline_misses;
+  msg.imu_overflows = r.imu_overflows;
+  msg.wheel_overflows = r.wheel_overflows;
+  msg.latency_p50_ms = r.latency_p50_ms;
+  msg.latency_p95_ms = r.latency_p95_ms;
+  msg.latency_p99_ms = r.latency_p99_ms;
+  msg.latency_max_ms = r.latency_max_ms;
+  msg.last_sweep_seq = r.last.seq;
+  msg.last_received_ns = r.last.received_ns;
+  msg.last_dequeued_ns = r.last.dequeued_ns;
+  msg.last_estimated_ns = r.last.estimated_ns;
+  msg.last_published_ns = r.last.published_ns;
+  msg.message = const_cast<char*>(r.message.c_str());
+  return dds_write(status_writer_, &msg) == DDS_RETCODE_OK;
+}
+
+dds_entity_t Publisher::writerOf(TopicKind kind) const {
+  switch (kind) {
+    case TopicKind::kOdometry:
+      return odom_writer_;
+    case TopicKind::kPose:
+      return pose_writer_;
+    case TopicKind::kStatus:
+      return status_writer_;
+  }
+  return 0;
+}
+
+uint32_t Publisher::matchedReaders(TopicKind kind) const {
+  dds_publication_matched_status_t st{};
+  if (dds_get_publication_matched_status(writerOf(kind), &st) != DDS_RETCODE_OK) return 0;
+  return st.current_count;
+}
+
+}  // namespace liwo::daemon
