@@ -58,7 +58,7 @@ class Reader {
 
   // A map whose keys must all be in `allowed`; duplicates and unknown keys are errors (with a hint).
   bool checkMap(const YAML::Node& node, const std::string& key, const std::vector<std::string_view>& allowed) {
-    if (!node.IsMap()) {
+    if (!node.IsDefined() || !node.IsMap()) {
       error(key, "must be a mapping of keys to values");
       return false;
     }
@@ -74,7 +74,9 @@ class Reader {
       std::string_view best;
       size_t best_d = 3;
       for (const auto& a : allowed) {
-        const size_t d = editDistance(name, a);
+        const bool prefix =
+            name.size() >= 3 && (a.substr(0, name.size()) == name || name.substr(0, a.size()) == a);
+        const size_t d = prefix ? 1 : editDistance(name, a);
         if (d < best_d) best_d = d, best = a;
       }
       error(join(key, name), best.empty() ? "unknown key (allowed here: " + joinNames(allowed) + ")"
@@ -85,7 +87,7 @@ class Reader {
 
   // Child node; an absent required key is an error.
   YAML::Node child(const YAML::Node& map, const std::string& key, std::string_view name, bool required) {
-    if (!map.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
+    if (!map.IsDefined() || !map.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
     YAML::Node c = map[std::string(name)];
     if (!c.IsDefined() && required) error(join(key, name), "missing (required)");
     return c;
@@ -206,7 +208,7 @@ class Reader {
   // A fixed-length list of finite numbers.
   bool readVector(const YAML::Node& n, const std::string& full_key, size_t len, double lo, double hi,
                   std::vector<double>& out) {
-    if (!n.IsSequence() || n.size() != len) {
+    if (!n.IsDefined() || !n.IsSequence() || n.size() != len) {
       error(full_key, "must be a list of " + std::to_string(len) + " numbers");
       return false;
     }
@@ -218,6 +220,7 @@ class Reader {
   }
 
   static std::string describe(const YAML::Node& n) {
+    if (!n.IsDefined()) return "nothing";
     if (n.IsScalar()) return n.Scalar().substr(0, 40);
     if (n.IsSequence()) return "a list";
     if (n.IsMap()) return "a mapping";
@@ -482,7 +485,7 @@ void readRoot(Reader& r, const YAML::Node& root, Config& c) {
 
   // Cross-checks: the mode decides which sensors and extrinsics must be present.
   const bool has_root_map = root.IsMap();
-  const bool has_ext = has_root_map && ext.IsMap();
+  const bool has_ext = has_root_map && ext.IsDefined() && ext.IsMap();
   if (c.mode != Mode::kLidar) {
     if (!c.imu.enabled) r.error("sensors.imu", "missing (required by mode " + std::string(modeName(c.mode)) + ")");
     if (!has_ext || !ext["T_imu_lidar"].IsDefined())

@@ -1,0 +1,47 @@
+# liwod default profile: Velodyne VLP-16 + UDP IMU, LiDAR-inertial odometry (mode lio).
+# Installed as /etc/liwo/liwod.yaml; check with `liwod --config /etc/liwo/liwod.yaml --check-config`.
+# Schema and units: docs/daemon.md. Unknown keys are errors.
+mode: lio              # lidar | lio | liwo
+deadline_ms: 100       # end-to-end latency budget per sweep (last packet -> odometry published)
+
+sensors:
+  lidar:
+    model: VLP-16                # VLP-16 | VLP-32C | HDL-32E
+    bind_address: 0.0.0.0
+    port: 2368
+    allowed_source: 192.168.1.201  # only packets from the sensor itself
+    return_mode: strongest       # strongest | last | dual
+    cut_azimuth_deg: 0.0         # a rotation ends when the azimuth crosses this
+    slices: 1                    # sub-sweeps per rotation
+  imu:
+    port: 10110
+    allowed_source: 192.168.1.202
+
+extrinsics:
+  T_imu_lidar:                   # maps LiDAR points into the IMU frame
+    xyz: [0.0, 0.0, 0.10]
+    rpy_deg: [0.0, 0.0, 0.0]     # R = Rz(yaw) Ry(pitch) Rx(roll); or quat_xyzw: [x, y, z, w]
+
+noise:
+  acc_noise_density: 2.0e-3      # m/s^2/sqrt(Hz)
+  gyro_noise_density: 1.7e-4     # rad/s/sqrt(Hz)
+  acc_bias_random_walk: 3.0e-3   # m/s^3/sqrt(Hz)
+  gyro_bias_random_walk: 2.0e-5  # rad/s^2/sqrt(Hz)
+  lidar_point_noise_m: 0.05
+
+dds:
+  domain: 0
+  odometry_topic: rt/liwo/odometry   # nav_msgs/msg/Odometry as ROS 2 topic /liwo/odometry
+  pose_topic: rt/liwo/pose           # geometry_msgs/msg/PoseStamped, best effort
+  status_topic: rt/liwo/status       # liwo::msg::Status, 1 Hz, transient local
+  frame_id: odom
+  child_frame_id: imu_link
+
+threads:
+  lock_memory: true
+  lidar_rx: {priority: 80, cpus: [1]}
+  imu_rx: {priority: 85, cpus: [1]}
+  estimator: {priority: 70, cpus: [1]}
+
+logging:
+  level: info
