@@ -1,0 +1,104 @@
+#pragma once
+// The simulator's world: an analytic ground (plane + Gaussian hills) and boxes, vertical cylinders and spheres,
+// with a uniform XY grid over the primitives so that a ray tests only the cells it crosses.
+#include <Eigen/Core>
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+namespace liwo::sim {
+
+struct Hill {
+  Eigen::Vector2d center = Eigen::Vector2d::Zero();
+  double height_m = 0.0;
+  double sigma_m = 1.0;
+};
+
+// z = z0 + slope · xy + Σ hills; smooth, with analytic gradient and Hessian (the vehicle rides on it).
+struct Ground {
+  double z0_m = 0.0;
+  Eigen::Vector2d slope = Eigen::Vector2d::Zero();
+  std::vector<Hill> hills;
+  double reflectivity = 0.2;
+
+  double height(double x, double y) const;
+  Eigen::Vector2d gradient(double x, double y) const;
+  Eigen::Matrix2d hessian(double x, double y) const;
+  // Upper bound of |gradient| anywhere (for safe ray marching).
+  double maxSlope() const;
+};
+
+// A box standing upright, rotated by yaw about z.
+struct Box {
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  Eigen::Vector3d half_m = Eigen::Vector3d::Ones();
+  double yaw_rad = 0.0;
+  double reflectivity = 0.5;
+};
+
+// A vertical cylinder with flat caps.
+struct Cylinder {
+  Eigen::Vector2d center = Eigen::Vector2d::Zero();
+  double z_min_m = 0.0;
+  double z_max_m = 1.0;
+  double radius_m = 0.1;
+  double reflectivity = 0.5;
+};
+
+struct Sphere {
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  double radius_m = 1.0;
+  double reflectivity = 0.3;
+  bool foliage = false;  // partly see-through: may give a second (last) return behind it
+};
+
+struct Hit {
+  double range_m = 0.0;
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // unit, facing the ray
+  double reflectivity = 0.0;
+  bool foliage = false;
+};
+
+struct SceneGeometry {
+  Ground ground;
+  std::vector<Box> boxes;
+  std::vector<Cylinder> cylinders;
+  std::vector<Sphere> spheres;
+};
+
+// Analytic intersections; each returns the ray parameter t in (t_min, t_max) of the first hit (dir unit length).
+std::optional<Hit> intersectBox(const Box& b, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
+                                double t_max);
+std::optional<Hit> intersectCylinder(const Cylinder& c, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                                     double t_min, double t_max);
+std::optional<Hit> intersectSphere(const Sphere& s, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                                   double t_min, double t_max);
+std::optional<Hit> intersectGround(const Ground& g, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                                   double t_min, double t_max);
+
+// The scene with its acceleration grid. Not thread-safe (per-ray mailbox stamps); use one per thread.
+class Scene {
+ public:
+  explicit Scene(SceneGeometry geometry, double cell_m = 4.0);
+
+  // First hit of the ray o + t d, t in (t_min, t_max).
+  std::optional<Hit> cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max);
+
+  const SceneGeometry& geometry() const { return geo_; }
+  size_t primitiveCount() const { return geo_.boxes.size() + geo_.cylinders.size() + geo_.spheres.size(); }
+
+ private:
+  void testCell(int cx, int cy, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
+                std::optional<Hit>& best, double& t_best);
+
+  SceneGeometry geo_;
+  double cell_m_;
+  Eigen::Vector2d origin_ = Eigen::Vector2d::Zero();  // corner of cell (0, 0)
+  int nx_ = 0, ny_ = 0;
+  std::vector<uint32_t> cell_begin_;  // CSR layout: cell i holds items_[cell_begin_[i] .. cell_begin_[i+1])
+  std::vector<uint32_t> items_;       // primitive id: boxes, then cylinders, then spheres
+  std::vector<uint32_t> stamp_;       // per primitive: last ray that tested it
+  uint32_t ray_id_ = 0;
+};
+
+}  // namespace liwo::sim

@@ -1,0 +1,299 @@
+#include "liwo/tools/sim_scene.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace liwo::sim {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+Hit makeHit(double t, Eigen::Vector3d n, const Eigen::Vector3d& d, double refl, bool foliage = false) {
+  if (n.dot(d) > 0) n = -n;
+  return {t, n, refl, foliage};
+}
+
+}  // namespace
+
+double Ground::height(double x, double y) const {
+  double z = z0_m + slope.x() * x + slope.y() * y;
+  for (const Hill& h : hills) {
+    const double dx = x - h.center.x(), dy = y - h.center.y();
+    z += h.height_m * std::exp(-(dx * dx + dy * dy) / (2.0 * h.sigma_m * h.sigma_m));
+  }
+  return z;
+}
+
+Eigen::Vector2d Ground::gradient(double x, double y) const {
+  Eigen::Vector2d g = slope;
+  for (const Hill& h : hills) {
+    const double dx = x - h.center.x(), dy = y - h.center.y(), s2 = h.sigma_m * h.sigma_m;
+    const double e = h.height_m * std::exp(-(dx * dx + dy * dy) / (2.0 * s2));
+    g += Eigen::Vector2d(-dx / s2 * e, -dy / s2 * e);
+  }
+  return g;
+}
+
+Eigen::Matrix2d Ground::hessian(double x, double y) const {
+  Eigen::Matrix2d H = Eigen::Matrix2d::Zero();
+  for (const Hill& h : hills) {
+    const double dx = x - h.center.x(), dy = y - h.center.y(), s2 = h.sigma_m * h.sigma_m;
+    const double e = h.height_m * std::exp(-(dx * dx + dy * dy) / (2.0 * s2));
+    H(0, 0) += (dx * dx / s2 - 1.0) / s2 * e;
+    H(1, 1) += (dy * dy / s2 - 1.0) / s2 * e;
+    H(0, 1) += dx * dy / (s2 * s2) * e;
+  }
+  H(1, 0) = H(0, 1);
+  return H;
+}
+
+double Ground::maxSlope() const {
+  double g = slope.norm();
+  for (const Hill& h : hills) g += std::abs(h.height_m) / h.sigma_m * std::exp(-0.5);  // max of |∇ gaussian|
+  return g;
+}
+
+std::optional<Hit> intersectBox(const Box& b, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
+                                double t_max) {
+  const double c = std::cos(b.yaw_rad), s = std::sin(b.yaw_rad);
+  const Eigen::Vector3d rel = o - b.center;
+  const Eigen::Vector3d lo(c * rel.x() + s * rel.y(), -s * rel.x() + c * rel.y(), rel.z());
+  const Eigen::Vector3d ld(c * d.x() + s * d.y(), -s * d.x() + c * d.y(), d.z());
+  double t_near = -kInf, t_far = kInf;
+  int axis = 0;
+  for (int i = 0; i < 3; ++i) {
+    if (std::abs(ld[i]) < 1e-15) {
+      if (std::abs(lo[i]) > b.half_m[i]) return std::nullopt;
+      continue;
+    }
+    double t1 = (-b.half_m[i] - lo[i]) / ld[i], t2 = (b.half_m[i] - lo[i]) / ld[i];
+    if (t1 > t2) std::swap(t1, t2);
+    if (t1 > t_near) {
+      t_near = t1;
+      axis = i;
+    }
+    t_far = std::min(t_far, t2);
+  }
+  if (t_near > t_far || t_near <= t_min || t_near >= t_max) return std::nullopt;
+  Eigen::Vector3d n_local = Eigen::Vector3d::Zero();
+  n_local[axis] = 1.0;
+  const Eigen::Vector3d n(c * n_local.x() - s * n_local.y(), s * n_local.x() + c * n_local.y(), n_local.z());
+  return makeHit(t_near, n, d, b.reflectivity);
+}
+
+std::optional<Hit> intersectCylinder(const Cylinder& cy, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                                     double t_min, double t_max) {
+  double t_best = t_max;
+  Eigen::Vector3d n_best = Eigen::Vector3d::Zero();
+  const double ox = o.x() - cy.center.x(), oy = o.y() - cy.center.y();
+  const double a = d.x() * d.x() + d.y() * d.y();
+  if (a > 1e-15) {
+    const double bh = ox * d.x() + oy * d.y();  // half of b
+    const double cc = ox * ox + oy * oy - cy.radius_m * cy.radius_m;
+    const double disc = bh * bh - a * cc;
+    if (disc >= 0) {
+      const double t = (-bh - std::sqrt(disc)) / a;  // entering the side (from outside)
+      const double z = o.z() + t * d.z();
+      if (t > t_min && t < t_best && z >= cy.z_min_m && z <= cy.z_max_m) {
+        t_best = t;
+        n_best = Eigen::Vector3d(ox + t * d.x(), oy + t * d.y(), 0.0) / cy.radius_m;
+      }
+    }
+  }
+  if (std::abs(d.z()) > 1e-15) {
+    for (const double zc : {cy.z_min_m, cy.z_max_m}) {
+      const double t = (zc - o.z()) / d.z();
+      const double x = ox + t * d.x(), y = oy + t * d.y();
+      if (t > t_min && t < t_best && x * x + y * y <= cy.radius_m * cy.radius_m) {
+        t_best = t;
+        n_best = Eigen::Vector3d::UnitZ();
+      }
+    }
+  }
+  if (t_best >= t_max) return std::nullopt;
+  return makeHit(t_best, n_best, d, cy.reflectivity);
+}
+
+std::optional<Hit> intersectSphere(const Sphere& s, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                                   double t_min, double t_max) {
+  const Eigen::Vector3d oc = o - s.center;
+  const double bh = oc.dot(d);
+  const double disc = bh * bh - (oc.squaredNorm() - s.radius_m * s.radius_m);
+  if (disc < 0) return std::nullopt;
+  const double t = -bh - std::sqrt(disc);
+  if (t <= t_min || t >= t_max) return std::nullopt;
+  return makeHit(t, (oc + t * d) / s.radius_m, d, s.reflectivity, s.foliage);
+}
+
+std::optional<Hit> intersectGround(const Ground& g, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                                   double t_min, double t_max) {
+  // f(t) = height of the ray above the ground; the first root in (t_min, t_max) is the hit.
+  auto f = [&](double t) { return o.z() + t * d.z() - g.height(o.x() + t * d.x(), o.y() + t * d.y()); };
+  auto normalAt = [&](double t) {
+    const Eigen::Vector2d gr = g.gradient(o.x() + t * d.x(), o.y() + t * d.y());
+    return Eigen::Vector3d(-gr.x(), -gr.y(), 1.0).normalized();
+  };
+  if (g.hills.empty()) {  // a plane: closed form
+    const double f0 = f(0.0);
+    const double rate = d.z() - g.slope.x() * d.x() - g.slope.y() * d.y();
+    if (f0 <= 0.0 || rate >= 0.0) return std::nullopt;
+    const double t = -f0 / rate;
+    if (t <= t_min || t >= t_max) return std::nullopt;
+    return makeHit(t, normalAt(t), d, g.reflectivity);
+  }
+  // Hills: march with steps that cannot cross the surface (|f'| <= L), then refine the bracketed root.
+  const double L = std::abs(d.z()) + g.maxSlope() * std::hypot(d.x(), d.y()) + 1e-9;
+  double t = std::max(t_min, 0.0);
+  double ft = f(t);
+  if (ft <= 0.0) return std::nullopt;  // starts below ground
+  for (int it = 0; it < 512 && t < t_max; ++it) {
+    const double step = std::max(ft / L, 0.05 + 0.002 * t);
+    const double t_next = std::min(t + step, t_max);
+    const double f_next = f(t_next);
+    if (f_next <= 0.0) {
+      double a = t, fa = ft, b = t_next, fb = f_next;  // Illinois-style false position
+      for (int k = 0; k < 40 && b - a > 1e-5; ++k) {
+        const double m = b - fb * (b - a) / (fb - fa);
+        const double fm = f(m);
+        if (fm > 0.0) {
+          a = m;
+          fa = fm;
+          fb *= 0.5;
+        } else {
+          b = m;
+          fb = fm;
+          fa *= 0.5;
+        }
+      }
+      const double th = 0.5 * (a + b);
+      if (th <= t_min || th >= t_max) return std::nullopt;
+      return makeHit(th, normalAt(th), d, g.reflectivity);
+    }
+    t = t_next;
+    ft = f_next;
+  }
+  return std::nullopt;
+}
+
+Scene::Scene(SceneGeometry geometry, double cell_m) : geo_(std::move(geometry)), cell_m_(cell_m) {
+  // XY bounds of each primitive.
+  std::vector<Eigen::Vector4d> bounds;  // min x, min y, max x, max y
+  for (const Box& b : geo_.boxes) {
+    const double c = std::abs(std::cos(b.yaw_rad)), s = std::abs(std::sin(b.yaw_rad));
+    const double ex = c * b.half_m.x() + s * b.half_m.y(), ey = s * b.half_m.x() + c * b.half_m.y();
+    bounds.emplace_back(b.center.x() - ex, b.center.y() - ey, b.center.x() + ex, b.center.y() + ey);
+  }
+  for (const Cylinder& c : geo_.cylinders)
+    bounds.emplace_back(c.center.x() - c.radius_m, c.center.y() - c.radius_m, c.center.x() + c.radius_m,
+                        c.center.y() + c.radius_m);
+  for (const Sphere& s : geo_.spheres)
+    bounds.emplace_back(s.center.x() - s.radius_m, s.center.y() - s.radius_m, s.center.x() + s.radius_m,
+                        s.center.y() + s.radius_m);
+  stamp_.assign(bounds.size(), 0);
+  if (bounds.empty()) return;
+  Eigen::Vector2d lo(kInf, kInf), hi(-kInf, -kInf);
+  for (const auto& b : bounds) {
+    lo = lo.cwiseMin(b.head<2>());
+    hi = hi.cwiseMax(b.tail<2>());
+  }
+  origin_ = lo - Eigen::Vector2d::Constant(1e-3);
+  // Keep the grid bounded (a very long tunnel gets coarser cells rather than millions of them).
+  const double extent = std::max(hi.x() - lo.x(), hi.y() - lo.y());
+  cell_m_ = std::max(cell_m_, extent / 4096.0);
+  nx_ = static_cast<int>(std::ceil((hi.x() - origin_.x()) / cell_m_)) + 1;
+  ny_ = static_cast<int>(std::ceil((hi.y() - origin_.y()) / cell_m_)) + 1;
+  if (static_cast<double>(nx_) * ny_ > 4e7) {  // huge sparse extents: coarsen until the grid fits
+    const double f = std::sqrt(static_cast<double>(nx_) * ny_ / 4e7);
+    cell_m_ *= f;
+    nx_ = static_cast<int>(std::ceil((hi.x() - origin_.x()) / cell_m_)) + 1;
+    ny_ = static_cast<int>(std::ceil((hi.y() - origin_.y()) / cell_m_)) + 1;
+  }
+  std::vector<uint32_t> counts(static_cast<size_t>(nx_) * ny_ + 1, 0);
+  auto forCells = [&](const Eigen::Vector4d& b, auto&& fn) {
+    const int x0 = static_cast<int>((b[0] - origin_.x()) / cell_m_),
+              x1 = static_cast<int>((b[2] - origin_.x()) / cell_m_);
+    const int y0 = static_cast<int>((b[1] - origin_.y()) / cell_m_),
+              y1 = static_cast<int>((b[3] - origin_.y()) / cell_m_);
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x) fn(static_cast<size_t>(y) * nx_ + x);
+  };
+  for (const auto& b : bounds) forCells(b, [&](size_t c) { ++counts[c + 1]; });
+  for (size_t i = 1; i < counts.size(); ++i) counts[i] += counts[i - 1];
+  cell_begin_ = counts;
+  items_.resize(counts.back());
+  for (uint32_t id = 0; id < bounds.size(); ++id)
+    forCells(bounds[id], [&](size_t c) { items_[counts[c]++] = id; });
+}
+
+void Scene::testCell(int cx, int cy, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
+                     std::optional<Hit>& best, double& t_best) {
+  const size_t cell = static_cast<size_t>(cy) * nx_ + cx;
+  const uint32_t nb = static_cast<uint32_t>(geo_.boxes.size()), nc = static_cast<uint32_t>(geo_.cylinders.size());
+  for (uint32_t k = cell_begin_[cell]; k < cell_begin_[cell + 1]; ++k) {
+    const uint32_t id = items_[k];
+    if (stamp_[id] == ray_id_) continue;  // already tested in an earlier cell
+    stamp_[id] = ray_id_;
+    std::optional<Hit> h;
+    if (id < nb)
+      h = intersectBox(geo_.boxes[id], o, d, t_min, t_best);
+    else if (id < nb + nc)
+      h = intersectCylinder(geo_.cylinders[id - nb], o, d, t_min, t_best);
+    else
+      h = intersectSphere(geo_.spheres[id - nb - nc], o, d, t_min, t_best);
+    if (h && h->range_m < t_best) {
+      t_best = h->range_m;
+      best = h;
+    }
+  }
+}
+
+std::optional<Hit> Scene::cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max) {
+  std::optional<Hit> best = intersectGround(geo_.ground, o, d, t_min, t_max);
+  double t_best = best ? best->range_m : t_max;
+  if (items_.empty()) return best;
+  if (++ray_id_ == 0) {  // stamp wrap-around: clear once every 2^32 rays
+    std::fill(stamp_.begin(), stamp_.end(), 0);
+    ray_id_ = 1;
+  }
+  // Clip the ray's XY projection to the grid, then walk its cells in order (Amanatides & Woo).
+  const Eigen::Vector2d o2(o.x() - origin_.x(), o.y() - origin_.y());
+  const Eigen::Vector2d size(nx_ * cell_m_, ny_ * cell_m_);
+  double t0 = std::max(t_min, 0.0), t1 = t_best;
+  for (int i = 0; i < 2; ++i) {
+    if (std::abs(d[i]) < 1e-15) {
+      if (o2[i] < 0 || o2[i] >= size[i]) return best;
+      continue;
+    }
+    double a = (0.0 - o2[i]) / d[i], b = (size[i] - o2[i]) / d[i];
+    if (a > b) std::swap(a, b);
+    t0 = std::max(t0, a);
+    t1 = std::min(t1, b);
+  }
+  if (t0 > t1) return best;
+  const Eigen::Vector2d p = o2 + t0 * d.head<2>();
+  int cx = std::clamp(static_cast<int>(p.x() / cell_m_), 0, nx_ - 1);
+  int cy = std::clamp(static_cast<int>(p.y() / cell_m_), 0, ny_ - 1);
+  const int sx = d.x() > 0 ? 1 : -1, sy = d.y() > 0 ? 1 : -1;
+  const double dtx = std::abs(d.x()) < 1e-15 ? kInf : cell_m_ / std::abs(d.x());
+  const double dty = std::abs(d.y()) < 1e-15 ? kInf : cell_m_ / std::abs(d.y());
+  double tx = std::abs(d.x()) < 1e-15 ? kInf : ((cx + (sx > 0 ? 1 : 0)) * cell_m_ - o2.x()) / d.x();
+  double ty = std::abs(d.y()) < 1e-15 ? kInf : ((cy + (sy > 0 ? 1 : 0)) * cell_m_ - o2.y()) / d.y();
+  while (true) {
+    testCell(cx, cy, o, d, t_min, best, t_best);
+    const double t_exit = std::min(tx, ty);
+    if (t_best <= t_exit || t_exit >= t1) break;  // the hit lies in a cell already walked
+    if (tx < ty) {
+      cx += sx;
+      tx += dtx;
+      if (cx < 0 || cx >= nx_) break;
+    } else {
+      cy += sy;
+      ty += dty;
+      if (cy < 0 || cy >= ny_) break;
+    }
+  }
+  return best;
+}
+
+}  // namespace liwo::sim
