@@ -88,6 +88,8 @@ class Preintegration {
   // Raw (biased) gyro at the window ends, for the wheel residuals' lever arm and yaw rate.
   const Eigen::Vector3d& gyroAtBegin() const { return nodes_.front().gyro; }
   const Eigen::Vector3d& gyroAtEnd() const { return nodes_.back().gyro; }
+  // Wheel speed interpolated at t_end (0 without wheel coverage).
+  double wheelSpeedAtEnd() const { return nodes_.back().speed_mps; }
 
  private:
   struct Node {
