@@ -54,7 +54,9 @@ if [ "$mode" != vm ] && host_has_vcan; then
   log "vcan0 available on this host: running ${#bins[@]} binaries directly"
   fails=0
   for b in "${bins[@]}"; do
-    if LIWO_REQUIRE_VCAN=1 "$b"; then log "PASS $(basename "$b")"; else log "FAIL $(basename "$b") (exit $?)"; fails=$((fails + 1)); fi
+    rc=0
+    LIWO_REQUIRE_VCAN=1 "$b" || rc=$?
+    if ((rc == 0)); then log "PASS $(basename "$b")"; else log "FAIL $(basename "$b") (exit $rc)"; fails=$((fails + 1)); fi
   done
   ((fails == 0)) || { log "$fails of ${#bins[@]} binaries failed (host)"; exit 1; }
   log "all ${#bins[@]} binaries passed (host)"
