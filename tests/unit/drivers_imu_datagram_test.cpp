@@ -68,6 +68,23 @@ TEST(ImuDatagram, LayoutIsAsDocumented) {
   EXPECT_EQ(crc, crc32c(std::span<const uint8_t>(b.data(), 48)));
 }
 
+// The example of docs/protocols.md (also the fuzz seed valid_52), written by an independent Python encoder.
+TEST(ImuDatagram, DocumentedExampleDecodesAndReencodesBitExact) {
+  const std::vector<uint8_t> doc = {0x4c, 0x49, 0x57, 0x49, 0x01, 0x00, 0x34, 0x00, 0x00, 0x00, 0x00, 0x00, 0x01,
+                                    0x00, 0x00, 0x00, 0x40, 0x42, 0x0f, 0x00, 0x00, 0x00, 0x00, 0x00, 0x0a, 0xd7,
+                                    0x23, 0x3c, 0x0a, 0xd7, 0xa3, 0xbc, 0x8f, 0xc2, 0xf5, 0x3c, 0xcd, 0xcc, 0xcc,
+                                    0x3d, 0xcd, 0xcc, 0x4c, 0xbe, 0xc3, 0xf5, 0x1c, 0x41, 0xc2, 0x34, 0x48, 0xc4};
+  const auto d = decodeImuDatagram(doc);
+  ASSERT_TRUE(d.has_value());
+  EXPECT_EQ(d->seq, 1u);
+  EXPECT_EQ(d->t_ns, 1'000'000);
+  EXPECT_EQ(d->gyro_radps, (std::array<float, 3>{0.01f, -0.02f, 0.03f}));
+  EXPECT_EQ(d->acc_mps2, (std::array<float, 3>{0.1f, -0.2f, 9.81f}));
+  EXPECT_EQ(d->status, 0u);
+  EXPECT_FALSE(d->temp_degc.has_value());
+  EXPECT_EQ(encodeImuDatagram(*d), doc);
+}
+
 TEST(ImuDatagram, RoundTripWithoutAndWithTemperature) {
   for (const bool with_temp : {false, true}) {
     ImuDatagram d = sample(4000000000u, -123456789012345);
