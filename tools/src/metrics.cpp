@@ -1,10 +1,14 @@
 #include "liwo/tools/metrics.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
+
+#include "liwo/tools/json.hpp"
 
 namespace liwo::eval {
 
@@ -164,6 +168,94 @@ RpeResult computeRpe(const Trajectory& gt, const Trajectory& est, double delta_s
   r.trans_m = errorStats(std::move(te));
   r.rot_deg = errorStats(std::move(re));
   return r;
+}
+
+EvalReport evaluate(const Trajectory& gt, const Trajectory& est, const EvalOptions& options) {
+  EvalReport r;
+  r.options = options;
+  r.gt_poses = gt.size();
+  r.est_poses = est.size();
+  r.pairs = associate(gt, est, options.max_dt_s);
+  const std::size_t n = r.pairs.gt.size();
+  if (n < 2)
+    throw std::runtime_error(fmt::format(
+        "only {} of {} estimate poses lie within the ground truth time span [{:.3f}, {:.3f}] s (max gap {} s); "
+        "are the files and their clocks right?",
+        n, est.size(), gt.empty() ? 0.0 : gt.front().t_s, gt.empty() ? 0.0 : gt.back().t_s, options.max_dt_s));
+  r.duration_s = r.pairs.gt.back().t_s - r.pairs.gt.front().t_s;
+  r.gt_length_m = pathLength(r.pairs.gt);
+  r.ate = computeAte(r.pairs.gt, r.pairs.est, options.align);
+  r.est_aligned = transformed(r.pairs.est, r.ate.alignment);
+  r.segment_lengths_m =
+      options.segment_lengths_m.empty() ? autoSegmentLengths(r.gt_length_m) : options.segment_lengths_m;
+  r.drift = computeDrift(r.pairs.gt, r.est_aligned, r.segment_lengths_m);
+  r.rpe = computeRpe(r.pairs.gt, r.est_aligned, options.rpe_delta_s);
+  return r;
+}
+
+namespace {
+void statsJson(json::Writer& w, std::string_view name, const ErrorStats& s) {
+  w.key(name).beginObject();
+  w.field("count", static_cast<uint64_t>(s.count));
+  w.field("rmse", s.rmse).field("mean", s.mean).field("median", s.median);
+  w.field("std", s.std).field("min", s.min).field("max", s.max);
+  w.endObject();
+}
+}  // namespace
+
+std::string reportJson(const EvalReport& r, const std::string& gt_path, const std::string& est_path) {
+  json::Writer w;
+  w.beginObject();
+  w.key("inputs").beginObject();
+  w.field("gt", gt_path).field("est", est_path);
+  w.field("gt_poses", static_cast<uint64_t>(r.gt_poses)).field("est_poses", static_cast<uint64_t>(r.est_poses));
+  w.field("matched", static_cast<uint64_t>(r.pairs.gt.size()));
+  w.field("unmatched", static_cast<uint64_t>(r.pairs.unmatched));
+  w.field("duration_s", r.duration_s).field("gt_length_m", r.gt_length_m);
+  w.endObject();
+  w.key("options").beginObject();
+  w.field("align", toString(r.options.align)).field("max_dt_s", r.options.max_dt_s);
+  w.field("rpe_delta_s", r.options.rpe_delta_s);
+  w.endObject();
+  w.key("alignment").beginObject();
+  w.field("scale", r.ate.alignment.scale);
+  w.key("rotation").beginArray();
+  for (int i = 0; i < 3; ++i) {
+    w.beginArray();
+    for (int j = 0; j < 3; ++j) w.value(r.ate.alignment.R(i, j));
+    w.endArray();
+  }
+  w.endArray();
+  w.key("translation_m").beginArray();
+  for (int i = 0; i < 3; ++i) w.value(r.ate.alignment.t(i));
+  w.endArray();
+  w.endObject();
+  w.key("ate").beginObject();
+  statsJson(w, "trans_m", r.ate.trans_m);
+  statsJson(w, "rot_deg", r.ate.rot_deg);
+  w.endObject();
+  w.key("drift").beginObject();
+  w.field("count", static_cast<uint64_t>(r.drift.count));
+  w.field("trans_pct", r.drift.trans_pct).field("rot_deg_per_100m", r.drift.rot_deg_per_100m);
+  w.key("segment_lengths_m").beginArray();
+  for (double L : r.segment_lengths_m) w.value(L);
+  w.endArray();
+  w.key("per_length").beginArray();
+  for (const auto& seg : r.drift.per_length) {
+    w.beginObject();
+    w.field("length_m", seg.length_m).field("count", static_cast<uint64_t>(seg.count));
+    w.field("trans_pct", seg.trans_pct).field("rot_deg_per_100m", seg.rot_deg_per_100m);
+    w.endObject();
+  }
+  w.endArray();
+  w.endObject();
+  w.key("rpe").beginObject();
+  w.field("delta_s", r.rpe.delta_s);
+  statsJson(w, "trans_m", r.rpe.trans_m);
+  statsJson(w, "rot_deg", r.rpe.rot_deg);
+  w.endObject();
+  w.endObject();
+  return w.str();
 }
 
 }  // namespace liwo::eval

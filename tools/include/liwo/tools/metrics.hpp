@@ -3,6 +3,7 @@
 // drift over path-length segments, and RPE over a fixed time delta. Inputs are associated pairs (same size,
 // gt[k] and est[k] at the same time), see eval::associate.
 #include <cstddef>
+#include <string>
 #include <vector>
 
 #include "liwo/tools/trajectory.hpp"
@@ -61,5 +62,33 @@ struct RpeResult {
   ErrorStats rot_deg;
 };
 RpeResult computeRpe(const Trajectory& gt, const Trajectory& est, double delta_s);
+
+// --- the whole evaluation, as liwo-eval runs it -----------------------------------------------------------------
+struct EvalOptions {
+  AlignMode align = AlignMode::kSE3;
+  double max_dt_s = 0.25;                 // largest GT gap to interpolate across
+  std::vector<double> segment_lengths_m;  // empty: autoSegmentLengths(GT path length)
+  double rpe_delta_s = 1.0;
+};
+
+struct EvalReport {
+  EvalOptions options;
+  std::size_t gt_poses = 0, est_poses = 0;
+  Association pairs;                      // GT interpolated at the estimate times
+  Trajectory est_aligned;                 // pairs.est with the ATE alignment applied
+  double duration_s = 0.0;                // of the matched part
+  double gt_length_m = 0.0;               // GT path length over the matched part
+  std::vector<double> segment_lengths_m;  // the lengths actually used
+  AteResult ate;
+  DriftResult drift;  // on est_aligned, so Sim(3) alignment also corrects the scale of the drift
+  RpeResult rpe;
+};
+
+// Associates, aligns and computes every metric. Throws std::runtime_error when fewer than two estimate poses
+// fall inside the ground truth (wrong files or clocks), naming both counts.
+EvalReport evaluate(const Trajectory& gt, const Trajectory& est, const EvalOptions& options);
+
+// The report as a JSON document (all metrics, inputs, options, alignment).
+std::string reportJson(const EvalReport& report, const std::string& gt_path, const std::string& est_path);
 
 }  // namespace liwo::eval

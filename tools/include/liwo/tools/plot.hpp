@@ -23,6 +23,8 @@ constexpr int kGlyphAdvance = 6;  // one blank column between characters
 // The 7 rows of a glyph, bit 4 = leftmost column: printable ASCII letters, digits and common punctuation;
 // characters without a glyph return nullptr (drawn as '?').
 const uint8_t* glyphRows(char c);
+// Rows a glyph is drawn below its cell top: 2 for the descenders g p q y, else 0.
+int glyphDrop(char c);
 int textWidth(std::string_view s, int scale = 1);
 // Text with its top-left corner at (x, y); each font pixel becomes scale x scale image pixels.
 void drawText(Image& img, int x, int y, std::string_view s, Rgb color, int scale = 1);
