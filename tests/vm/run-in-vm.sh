@@ -44,7 +44,7 @@ for f in "${extra_files[@]}"; do [ -e "$f" ] || die "no such file: $f"; done
 host_has_vcan() {
   command -v ip >/dev/null || return 1
   ip link show vcan0 >/dev/null 2>&1 && return 0
-  command -v modprobe >/dev/null && modprobe vcan >/dev/null 2>&1 || true
+  if command -v modprobe >/dev/null; then modprobe vcan >/dev/null 2>&1 || true; fi
   ip link add dev vcan0 type vcan >/dev/null 2>&1 || return 1
   ip link set vcan0 up >/dev/null 2>&1 || return 1
 }
@@ -77,11 +77,19 @@ cache=$(realpath "$cache")
 # Asked again at most once a day (apt-cache takes a second or two); the answer is kept in $cache/current.
 kpkg=${LIWO_VM_KERNEL_PKG:-}
 if [ -z "$kpkg" ] && [ -n "$(find "$cache/current" -mmin -1440 2>/dev/null)" ]; then kpkg=$(cat "$cache/current"); fi
+kernel_pkg() { apt-cache depends linux-image-amd64 2>/dev/null | awk '/Depends: linux-image-[0-9]/ {print $2; exit}'; }
 if [ -z "$kpkg" ]; then
-  kpkg=$(apt-cache depends linux-image-amd64 2>/dev/null | awk '/Depends: linux-image-[0-9]/ {print $2; exit}')
+  kpkg=$(kernel_pkg)
+  if [ -z "$kpkg" ] && [ "$(id -u)" -eq 0 ]; then  # fresh container without apt lists
+    log "apt knows no linux-image-amd64: running apt-get update"
+    apt-get -o DPkg::Lock::Timeout=300 -qq update >&2 || true
+    kpkg=$(kernel_pkg)
+  fi
   [ -z "$kpkg" ] || echo "$kpkg" >"$cache/current"
 fi
-[ -n "$kpkg" ] || kpkg=$(ls -1 "$cache" 2>/dev/null | grep '^linux-image-.*-amd64$' | sort -V | tail -n1 || true)
+if [ -z "$kpkg" ]; then  # offline: the newest kernel already cached
+  for d in "$cache"/linux-image-*-amd64; do [ -d "$d" ] && kpkg=$(basename "$d"); done
+fi
 [ -n "$kpkg" ] || die "cannot find the Debian kernel package (apt-cache depends linux-image-amd64 gave nothing)"
 kdir=$cache/$kpkg
 
