@@ -114,6 +114,18 @@ ImuSample toImuSample(const ImuDatagram& d) {
   return s;
 }
 
+ImuDatagram toImuDatagram(const ImuSample& s, uint32_t seq, uint16_t status) {
+  ImuDatagram d;
+  d.seq = seq;
+  d.t_ns = s.t_ns;
+  d.status = status;
+  for (int i = 0; i < 3; ++i) {
+    d.gyro_radps[static_cast<size_t>(i)] = static_cast<float>(s.gyro_radps[i]);
+    d.acc_mps2[static_cast<size_t>(i)] = static_cast<float>(s.acc_mps2[i]);
+  }
+  return d;
+}
+
 std::optional<ImuSample> ImuStream::push(std::span<const uint8_t> bytes) {
   ImuDecodeError err = ImuDecodeError::None;
   const auto d = decodeImuDatagram(bytes, &err);

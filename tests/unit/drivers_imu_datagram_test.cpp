@@ -173,6 +173,23 @@ TEST(ImuStream, InOrderStreamConverts) {
   EXPECT_EQ(s.last()->status, imu_status::kNotCalibrated);
 }
 
+TEST(ImuStream, SampleToDatagramAndBack) {
+  ImuSample in;
+  in.t_ns = 123'456'789'000;
+  in.gyro_radps = {0.5, -0.25, 0.125};  // exact in float
+  in.acc_mps2 = {1.5, -2.0, 9.75};
+  const ImuDatagram d = toImuDatagram(in, 42, imu_status::kAccSaturated);
+  EXPECT_EQ(d.seq, 42u);
+  EXPECT_EQ(d.status, imu_status::kAccSaturated);
+  ImuStream s;
+  const auto out = s.push(encodeImuDatagram(d));
+  ASSERT_TRUE(out.has_value());
+  EXPECT_EQ(out->t_ns, in.t_ns);
+  EXPECT_EQ(out->gyro_radps, in.gyro_radps);
+  EXPECT_EQ(out->acc_mps2, in.acc_mps2);
+  EXPECT_EQ(s.last()->status, imu_status::kAccSaturated);
+}
+
 TEST(ImuStream, GapCountsLostSequenceNumbers) {
   ImuStream s;
   EXPECT_TRUE(s.push(sample(10, 100)));

@@ -96,5 +96,7 @@ class ImuStream {
 };
 
 ImuSample toImuSample(const ImuDatagram& d);
+// The sender's side (simulator, replay): a sample as a datagram; values are rounded to float.
+ImuDatagram toImuDatagram(const ImuSample& s, uint32_t seq, uint16_t status = 0);
 
 }  // namespace liwo
