@@ -125,13 +125,8 @@ void SweepAssembler::add(const PacketSummary& packet, std::span<const Point> poi
       endSweep(boundary);
       current_slice_ = slice;
       startSweep(boundary);
-    } else if (current_ < 0) {
-      startSweep(false);  // a slot may have been released since
     }
-    if (current_ < 0) {
-      ++stats_.dropped_points;
-      continue;
-    }
+    if (current_ < 0) continue;  // defensive: the sweep just ended is always there to recycle
     Sweep& s = pool_[current_];
     if (s.points.size() == s.points.capacity()) ++stats_.capacity_growths;
     if (s.points.empty()) s.t_begin_ns = points[i].t_ns;

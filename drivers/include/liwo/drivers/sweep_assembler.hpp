@@ -34,7 +34,7 @@ struct SweepStats {
   uint64_t time_gaps = 0;         // missing data between packets (lost packets, FOV limit, clock jumps)
   uint64_t azimuth_jumps = 0;     // azimuth inconsistent with a steady rotation
   uint64_t dropped_sweeps = 0;    // ready sweeps recycled because the consumer did not take them in time
-  uint64_t dropped_points = 0;    // points that found no free sweep
+                                  // (with every other pool sweep held, the one just finished is recycled)
   uint64_t capacity_growths = 0;  // pool sweeps that had to grow (allocations)
 };
 
