@@ -1,0 +1,108 @@
+#pragma once
+// The estimator of the paper (Sec. IV-C/D): per sweep, predict x_b and x_e, then alternate association (20-NN
+// plane per keypoint in the voxel map) and a Ceres solve over (x_b, x_e) with point-to-plane (eq. 10), consistency
+// (eq. 13) and, depending on the mode, inertial/wheel residuals; finally deskew the sweep with the optimised
+// states and add it to the map.
+//
+// Threading: none inside. A single caller thread (the daemon's estimator thread) owns the object and calls every
+// method; there is no clock inside either: time budgets and stage timings use the injected `now_ns`.
+#include <Eigen/Core>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <memory>
+#include <string_view>
+
+#include "liwo/core/estimator_config.hpp"
+#include "liwo/core/sweep_report.hpp"
+#include "liwo/core/types.hpp"
+#include "liwo/core/voxel_map.hpp"
+
+namespace liwo {
+
+enum class EstimatorStatus { kInitialising, kTracking, kDegraded };
+
+enum class SweepRejectReason {
+  kNone,
+  kEmptySweep,      // no points at all
+  kTooFewPoints,    // fewer than guard.min_points valid points after preprocessing
+  kBadInterval,     // t_end <= t_begin, or longer than guard.max_sweep_duration_ns
+  kNonMonotonic,    // t_end not after the previous accepted sweep's t_end
+  kSolverFailure,   // the solver produced a non-finite state; the prediction was discarded too
+  kModeUnavailable  // the configured mode needs inputs the estimator cannot use (see processSweep)
+};
+
+std::string_view statusName(EstimatorStatus s);
+std::string_view rejectReasonName(SweepRejectReason r);
+
+struct SweepResult {
+  bool accepted = false;
+  SweepRejectReason reason = SweepRejectReason::kNone;
+  EstimatorStatus status = EstimatorStatus::kInitialising;
+  SweepState state;  // the optimised begin and end states (meaningful when accepted)
+  // Covariance of the end pose, tangent order [p (m), theta (rad, right perturbation)], from the inverse of the
+  // Gauss-Newton information J^T J of the final problem (begin state marginalised out).
+  Eigen::Matrix<double, 6, 6> covariance_end = Eigen::Matrix<double, 6, 6>::Identity();
+  SweepReport report;
+};
+
+// Counters of everything the estimator refused or repaired, since construction.
+struct EstimatorCounters {
+  uint64_t sweeps_accepted = 0;
+  uint64_t sweeps_rejected = 0;
+  uint64_t rejected_empty = 0;
+  uint64_t rejected_too_few_points = 0;
+  uint64_t rejected_bad_interval = 0;
+  uint64_t rejected_non_monotonic = 0;
+  uint64_t rejected_mode_unavailable = 0;
+  uint64_t solver_failures = 0;
+  uint64_t time_jumps = 0;
+  uint64_t budget_stops = 0;
+  uint64_t degraded_sweeps = 0;
+  uint64_t invalid_points = 0;
+  uint64_t imu_rejected = 0;  // non-finite or non-monotonic samples
+  uint64_t wheel_rejected = 0;
+};
+
+class Estimator {
+ public:
+  using Clock = std::function<int64_t()>;
+
+  explicit Estimator(const EstimatorConfig& cfg, Clock now_ns = {});
+  ~Estimator();
+  Estimator(const Estimator&) = delete;
+  Estimator& operator=(const Estimator&) = delete;
+
+  // Buffer inertial / wheel samples (kept in time order; older than the last sweep end are discarded).
+  void addImu(const ImuSample& s);
+  void addWheel(const WheelSample& s);
+
+  // Estimate the state of one sweep. Never throws on bad data: a rejected sweep leaves the state untouched.
+  SweepResult processSweep(const Sweep& sweep);
+
+  EstimatorStatus status() const { return status_; }
+  const EstimatorCounters& counters() const { return counters_; }
+  const EstimatorConfig& config() const { return cfg_; }
+  const VoxelMap& map() const { return map_; }
+  // The end state of the last accepted sweep (identity before the first).
+  const NavState& lastState() const { return last_end_; }
+
+ private:
+  struct Impl;
+  SweepResult reject(SweepResult r, SweepRejectReason reason);
+  int64_t now() const { return now_ns_ ? now_ns_() : 0; }
+
+  EstimatorConfig cfg_;
+  Clock now_ns_;
+  VoxelMap map_;
+  EstimatorStatus status_ = EstimatorStatus::kInitialising;
+  EstimatorCounters counters_;
+  bool initialised_ = false;
+  NavState last_end_;
+  NavState prev_end_;  // end state of the sweep before last (for the constant-velocity prediction)
+  bool have_prev_end_ = false;
+  std::deque<ImuSample> imu_;
+  std::deque<WheelSample> wheel_;
+};
+
+}  // namespace liwo

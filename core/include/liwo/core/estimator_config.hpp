@@ -1,0 +1,59 @@
+#pragma once
+// All tunables of the estimator, with defaults that run KITTI-like 10 Hz spinning LiDARs. The YAML loader
+// (tools) maps keys one-to-one onto these fields.
+#include <cstdint>
+
+#include "liwo/core/mode.hpp"
+#include "liwo/core/preprocessing.hpp"
+#include "liwo/core/types.hpp"
+#include "liwo/core/voxel_map.hpp"
+
+namespace liwo {
+
+struct LidarResidualConfig {
+  std::size_t neighbours = 20;        // paper: 20 nearest points for the plane
+  std::size_t min_neighbours = 6;     // fewer than this: no plane
+  double max_plane_distance_m = 0.5;  // gate on |n^T p_w + d| at association time
+  double min_planarity = 0.05;        // below this the neighbourhood is not a plane
+  double planarity_power = 2.0;       // CT-ICP weight w = a2D^power
+  double point_variance_m2 = 0.001;   // P_L of eq. (14)
+  double huber_m = 0.1;               // Huber threshold on the metric point-to-plane distance
+  std::size_t min_residuals = 50;     // fewer: the sweep is degraded and the prediction is kept
+};
+
+struct SolverConfig {
+  int max_outer_iterations = 6;           // re-association rounds
+  int max_solver_iterations = 4;          // Ceres iterations per round
+  double converged_translation_m = 1e-3;  // stop re-associating when a round moves the end pose less than this
+  double converged_rotation_rad = 2e-4;
+  int64_t time_budget_ns = 0;              // 0 = unlimited; needs the injected clock
+  double degenerate_min_eigenvalue = 5.0;  // below this (see SweepReport) the status is Degraded
+};
+
+// Lidar mode only: the consistency of eq. (13) ties x_b to the previous x_e; a weak constant-velocity prior on the
+// begin-to-end motion keeps the end pose defined in geometric degeneracy (a tunnel) where LiDAR alone cannot.
+struct LidarModeConfig {
+  double consistency_sigma_p_m = 0.01;
+  double consistency_sigma_q_rad = 0.002;
+  double cv_sigma_p_m = 1.0;  // per sweep; weak: 10 cm of disagreement costs as much as ~1 perfect plane
+  double cv_sigma_q_rad = 0.1;
+};
+
+struct InputGuardConfig {
+  int64_t max_sweep_duration_ns = 1'000'000'000;  // longer sweeps are rejected
+  int64_t max_time_gap_ns = 1'000'000'000;        // larger gaps reset the motion prior (counted as a time jump)
+  std::size_t min_points = 100;                   // after preprocessing
+};
+
+struct EstimatorConfig {
+  Mode mode = Mode::kLidar;
+  Extrinsics extrinsics;
+  PreprocessConfig preprocess;
+  VoxelMapConfig map;
+  LidarResidualConfig lidar;
+  SolverConfig solver;
+  LidarModeConfig lidar_mode;
+  InputGuardConfig guard;
+};
+
+}  // namespace liwo

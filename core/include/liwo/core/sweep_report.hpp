@@ -1,0 +1,38 @@
+#pragma once
+// What the estimator did with one sweep: for logs, the timing CSV and health monitoring. Times come from the
+// injected clock and are 0 when none is given.
+#include <cstddef>
+#include <cstdint>
+
+namespace liwo {
+
+struct SweepReport {
+  uint64_t seq = 0;
+  int64_t t_end_ns = 0;
+  // Stage durations (ns) of the injected clock.
+  int64_t preprocess_ns = 0;
+  int64_t associate_ns = 0;  // neighbour search + plane fitting, all outer iterations
+  int64_t solve_ns = 0;      // Ceres, all outer iterations, plus the covariance
+  int64_t map_update_ns = 0;
+  int64_t total_ns = 0;
+  // Point counts through the pipeline.
+  std::size_t input_points = 0;
+  std::size_t invalid_points = 0;       // NaN / inf
+  std::size_t out_of_range_points = 0;  // blind range or beyond max range
+  std::size_t out_of_time_points = 0;   // time stamp outside the sweep interval
+  std::size_t downsampled_points = 0;
+  std::size_t keypoints = 0;
+  std::size_t residuals = 0;  // point-to-plane residuals in the last outer iteration
+  std::size_t map_points = 0;
+  // Solver.
+  int outer_iterations = 0;   // re-association rounds
+  int solver_iterations = 0;  // Ceres iterations summed over rounds
+  double final_cost = 0.0;
+  // Smallest eigenvalue of sum(w^2 n n^T) over the residuals: the LiDAR information in the weakest translation
+  // direction, in "equivalent perfect planes" (0 = unconstrained direction, e.g. a corridor).
+  double degeneracy_min_eigenvalue = 0.0;
+  bool budget_exceeded = false;  // stopped early on the time budget; the state is the best found so far
+  bool time_jump = false;        // a large gap before this sweep reset the motion prior
+};
+
+}  // namespace liwo

@@ -1,0 +1,461 @@
+#include "liwo/core/estimator.hpp"
+
+#include <ceres/ceres.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+
+#include "liwo/core/consistency_factor.hpp"
+#include "liwo/core/interpolation.hpp"
+#include "liwo/core/manifold.hpp"
+#include "liwo/core/point_to_plane.hpp"
+#include "liwo/core/preprocessing.hpp"
+#include "liwo/core/so3.hpp"
+
+namespace liwo {
+namespace {
+
+// Lidar mode's weak constant-velocity prior on the begin-to-end motion of the sweep:
+//   r = [ (R_b^T (p_e - p_b) - dp) / sigma_p ;  Log(dq^-1 q_b^-1 q_e) / sigma_q ]
+// with analytic Jacobians in liwo's right-perturbation convention (see manifold.hpp).
+class MotionPriorFactor final : public ceres::SizedCostFunction<6, 3, 4, 3, 4> {
+ public:
+  MotionPriorFactor(const Eigen::Vector3d& dp, const Eigen::Quaterniond& dq, double sigma_p, double sigma_q)
+      : dp_(dp), dq_inv_(dq.conjugate()), wp_(1.0 / sigma_p), wq_(1.0 / sigma_q) {}
+
+  bool Evaluate(double const* const* x, double* residuals, double** jac) const override {
+    const Eigen::Map<const Eigen::Vector3d> pb(x[0]), pe(x[2]);
+    const Eigen::Map<const Eigen::Quaterniond> qb(x[1]), qe(x[3]);
+    const Eigen::Matrix3d RbT = qb.toRotationMatrix().transpose();
+    const Eigen::Vector3d u = RbT * (pe - pb);
+    const Eigen::Quaterniond q_be = qb.conjugate() * qe;
+    const Eigen::Vector3d rq = so3::logQ(dq_inv_ * q_be);
+    Eigen::Map<Eigen::Matrix<double, 6, 1>> r(residuals);
+    r.head<3>() = wp_ * (u - dp_);
+    r.tail<3>() = wq_ * rq;
+    if (jac == nullptr) return true;
+    const Eigen::Matrix3d JrInv = so3::rightJacobianInverse(rq);
+    using J64 = Eigen::Matrix<double, 6, 4, Eigen::RowMajor>;
+    using J63 = Eigen::Matrix<double, 6, 3, Eigen::RowMajor>;
+    if (jac[0] != nullptr) {
+      Eigen::Map<J63> J(jac[0]);
+      J.setZero();
+      J.topRows<3>() = -wp_ * RbT;
+    }
+    if (jac[1] != nullptr) {
+      Eigen::Map<J64> J(jac[1]);
+      J.setZero();
+      J.block<3, 3>(0, 0) = wp_ * so3::hat(u);
+      J.block<3, 3>(3, 0) = -wq_ * JrInv * q_be.toRotationMatrix().transpose();
+    }
+    if (jac[2] != nullptr) {
+      Eigen::Map<J63> J(jac[2]);
+      J.setZero();
+      J.topRows<3>() = wp_ * RbT;
+    }
+    if (jac[3] != nullptr) {
+      Eigen::Map<J64> J(jac[3]);
+      J.setZero();
+      J.block<3, 3>(3, 0) = wq_ * JrInv;
+    }
+    return true;
+  }
+
+ private:
+  Eigen::Vector3d dp_;
+  Eigen::Quaterniond dq_inv_;
+  double wp_, wq_;
+};
+
+// Stops Ceres once the injected clock passes the deadline; the state is then the last accepted iterate.
+class BudgetCallback final : public ceres::IterationCallback {
+ public:
+  BudgetCallback(const Estimator::Clock& clock, int64_t deadline_ns) : clock_(clock), deadline_ns_(deadline_ns) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& /*s*/) override {
+    if (clock_ && deadline_ns_ > 0 && clock_() > deadline_ns_) {
+      hit = true;
+      return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+    }
+    return ceres::SOLVER_CONTINUE;
+  }
+  bool hit = false;
+
+ private:
+  const Estimator::Clock& clock_;
+  int64_t deadline_ns_;
+};
+
+// A keypoint ready for residuals: the return in the IMU frame and its fraction of the sweep.
+struct Keypoint {
+  Eigen::Vector3d y;
+  double alpha;
+};
+
+struct Association {
+  std::size_t keypoint;
+  Eigen::Vector3d normal;
+  double d;
+  double weight;
+};
+
+Eigen::Isometry3d poseOf(const StateBlocks& s) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = Eigen::Map<const Eigen::Quaterniond>(s.q).normalized().toRotationMatrix();
+  T.translation() = Eigen::Map<const Eigen::Vector3d>(s.p);
+  return T;
+}
+
+Eigen::Isometry3d poseOf(const NavState& s) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = s.q.normalized().toRotationMatrix();
+  T.translation() = s.p;
+  return T;
+}
+
+bool finiteBlocks(const StateBlocks& s) {
+  for (double v : s.p)
+    if (!std::isfinite(v)) return false;
+  for (double v : s.q)
+    if (!std::isfinite(v)) return false;
+  return true;
+}
+
+// World point of a keypoint for the current estimate (lerp + slerp, eq. 3).
+Eigen::Vector3d toWorld(const Keypoint& k, const Eigen::Vector3d& pb, const Eigen::Quaterniond& qb,
+                        const Eigen::Vector3d& pe, const Eigen::Quaterniond& qe) {
+  const Eigen::Quaterniond q = qb.slerp(k.alpha, qe);
+  return q * k.y + (1.0 - k.alpha) * pb + k.alpha * pe;
+}
+
+}  // namespace
+
+std::string_view statusName(EstimatorStatus s) {
+  switch (s) {
+    case EstimatorStatus::kInitialising:
+      return "initialising";
+    case EstimatorStatus::kTracking:
+      return "tracking";
+    case EstimatorStatus::kDegraded:
+      return "degraded";
+  }
+  return "unknown";
+}
+
+std::string_view rejectReasonName(SweepRejectReason r) {
+  switch (r) {
+    case SweepRejectReason::kNone:
+      return "none";
+    case SweepRejectReason::kEmptySweep:
+      return "empty sweep";
+    case SweepRejectReason::kTooFewPoints:
+      return "too few valid points";
+    case SweepRejectReason::kBadInterval:
+      return "bad sweep interval";
+    case SweepRejectReason::kNonMonotonic:
+      return "non-monotonic sweep time";
+    case SweepRejectReason::kSolverFailure:
+      return "solver failure";
+    case SweepRejectReason::kModeUnavailable:
+      return "mode unavailable";
+  }
+  return "unknown";
+}
+
+Estimator::Estimator(const EstimatorConfig& cfg, Clock now_ns)
+    : cfg_(cfg), now_ns_(std::move(now_ns)), map_(cfg.map) {}
+Estimator::~Estimator() = default;
+
+void Estimator::addImu(const ImuSample& s) {
+  const bool finite = s.gyro_radps.allFinite() && s.acc_mps2.allFinite();
+  if (!finite || (!imu_.empty() && s.t_ns <= imu_.back().t_ns)) {
+    ++counters_.imu_rejected;
+    return;
+  }
+  imu_.push_back(s);
+  // Bounded memory while no sweep consumes them (lidar mode, or LiDAR silent): keep about the last 10 s at 1 kHz.
+  while (imu_.size() > 10000) imu_.pop_front();
+}
+
+void Estimator::addWheel(const WheelSample& s) {
+  if (!std::isfinite(s.left_mps) || !std::isfinite(s.right_mps) ||
+      (!wheel_.empty() && s.t_ns <= wheel_.back().t_ns)) {
+    ++counters_.wheel_rejected;
+    return;
+  }
+  wheel_.push_back(s);
+  while (wheel_.size() > 10000) wheel_.pop_front();
+}
+
+SweepResult Estimator::reject(SweepResult r, SweepRejectReason reason) {
+  r.accepted = false;
+  r.reason = reason;
+  r.status = status_;
+  ++counters_.sweeps_rejected;
+  switch (reason) {
+    case SweepRejectReason::kEmptySweep:
+      ++counters_.rejected_empty;
+      break;
+    case SweepRejectReason::kTooFewPoints:
+      ++counters_.rejected_too_few_points;
+      break;
+    case SweepRejectReason::kBadInterval:
+      ++counters_.rejected_bad_interval;
+      break;
+    case SweepRejectReason::kNonMonotonic:
+      ++counters_.rejected_non_monotonic;
+      break;
+    case SweepRejectReason::kSolverFailure:
+      ++counters_.solver_failures;
+      break;
+    case SweepRejectReason::kModeUnavailable:
+      ++counters_.rejected_mode_unavailable;
+      break;
+    case SweepRejectReason::kNone:
+      break;
+  }
+  r.report.total_ns = now() - r.report.total_ns;
+  return r;
+}
+
+SweepResult Estimator::processSweep(const Sweep& sweep) {
+  SweepResult res;
+  SweepReport& rep = res.report;
+  const int64_t t_start = now();
+  rep.total_ns = t_start;  // turned into a duration on return
+  rep.seq = sweep.seq;
+  rep.t_end_ns = sweep.t_end_ns;
+  rep.input_points = sweep.points.size();
+
+  // --- input guards ---
+  if (sweep.points.empty()) return reject(res, SweepRejectReason::kEmptySweep);
+  const int64_t span_ns = sweep.t_end_ns - sweep.t_begin_ns;
+  if (span_ns <= 0 || span_ns > cfg_.guard.max_sweep_duration_ns)
+    return reject(res, SweepRejectReason::kBadInterval);
+  if (initialised_ && sweep.t_end_ns <= last_end_.t_ns) return reject(res, SweepRejectReason::kNonMonotonic);
+  // The inertial factors are wired in by the IMU side of core; until then only lidar mode can run.
+  if (usesImu(cfg_.mode)) return reject(res, SweepRejectReason::kModeUnavailable);
+
+  // --- pre-processing (Sec. IV-A.1) ---
+  PreprocessCounts pc;
+  const std::vector<Point> down = downsampleSweep(sweep, cfg_.preprocess, &pc);
+  rep.invalid_points = pc.invalid;
+  rep.out_of_range_points = pc.out_of_range;
+  rep.out_of_time_points = pc.out_of_time;
+  rep.downsampled_points = pc.kept;
+  counters_.invalid_points += pc.invalid;
+  if (down.size() < cfg_.guard.min_points) {
+    rep.preprocess_ns = now() - t_start;
+    return reject(res, SweepRejectReason::kTooFewPoints);
+  }
+  const std::vector<Point> keys =
+      gridSubsample(down, cfg_.preprocess.keypoint_voxel_m, cfg_.preprocess.max_keypoints);
+  rep.keypoints = keys.size();
+  const Eigen::Isometry3d& T_il = cfg_.extrinsics.T_imu_lidar;
+  const double inv_span = 1.0 / static_cast<double>(span_ns);
+  const auto alphaOf = [&](int64_t t) {
+    return std::clamp(static_cast<double>(t - sweep.t_begin_ns) * inv_span, 0.0, 1.0);
+  };
+  std::vector<Keypoint> kps;
+  kps.reserve(keys.size());
+  for (const Point& p : keys) kps.push_back({T_il * p.xyz(), alphaOf(p.t_ns)});
+  rep.preprocess_ns = now() - t_start;
+
+  const auto addToMap = [&](const SweepState& st) {
+    const int64_t t0 = now();
+    std::vector<Eigen::Vector3d> pts_w;
+    pts_w.reserve(down.size());
+    const Eigen::Isometry3d Tb = poseOf(st.begin), Te = poseOf(st.end);
+    const Eigen::Quaterniond qb(Tb.linear()), qe(Te.linear());
+    for (const Point& p : down) {
+      pts_w.push_back(toWorld({T_il * p.xyz(), alphaOf(p.t_ns)}, Tb.translation(), qb, Te.translation(), qe));
+    }
+    map_.addPoints(pts_w);
+    map_.removeFarVoxels(st.end.p);
+    rep.map_points = map_.numPoints();
+    rep.map_update_ns = now() - t0;
+  };
+
+  // --- first sweep: the world frame is the LiDAR frame at the start (Sec. III-A) ---
+  if (!initialised_) {
+    NavState x;
+    x.t_ns = sweep.t_end_ns;
+    const Eigen::Isometry3d T_w_imu = T_il.inverse();
+    x.p = T_w_imu.translation();
+    x.q = Eigen::Quaterniond(T_w_imu.linear()).normalized();
+    res.state.begin = x;
+    res.state.begin.t_ns = sweep.t_begin_ns;
+    res.state.end = x;
+    addToMap(res.state);
+    last_end_ = x;
+    have_prev_end_ = false;
+    initialised_ = true;
+    status_ = EstimatorStatus::kInitialising;
+    res.accepted = true;
+    res.status = status_;
+    res.covariance_end = Eigen::Matrix<double, 6, 6>::Identity() * 1e-6;
+    ++counters_.sweeps_accepted;
+    rep.total_ns = now() - t_start;
+    return res;
+  }
+
+  // --- prediction (lidar mode: constant velocity of the last sweep-to-sweep motion; eq. 7 for x_b) ---
+  const int64_t gap_ns = sweep.t_begin_ns - last_end_.t_ns;
+  if (gap_ns > cfg_.guard.max_time_gap_ns) {
+    rep.time_jump = true;
+    ++counters_.time_jumps;
+    have_prev_end_ = false;  // the last motion says nothing about motion after a long gap
+  }
+  SweepState pred;
+  pred.begin = last_end_;
+  pred.begin.t_ns = sweep.t_begin_ns;
+  pred.end = last_end_;
+  pred.end.t_ns = sweep.t_end_ns;
+  Eigen::Vector3d cv_dp = Eigen::Vector3d::Zero();  // predicted begin->end motion, in the begin frame
+  Eigen::Quaterniond cv_dq = Eigen::Quaterniond::Identity();
+  if (have_prev_end_ && last_end_.t_ns > prev_end_.t_ns) {
+    const Eigen::Isometry3d T_rel = poseOf(prev_end_).inverse() * poseOf(last_end_);
+    const double dt_prev = static_cast<double>(last_end_.t_ns - prev_end_.t_ns);
+    const auto scaled = [&](double k) {  // T_rel^k on SE(3), approximated by scaling translation and angle
+      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+      T.linear() = so3::exp(k * so3::log(T_rel.linear()));
+      T.translation() = k * T_rel.translation();
+      return T;
+    };
+    const Eigen::Isometry3d T_b = poseOf(last_end_) * scaled(static_cast<double>(gap_ns) / dt_prev);
+    const Eigen::Isometry3d T_be = scaled(static_cast<double>(span_ns) / dt_prev);
+    const Eigen::Isometry3d T_e = T_b * T_be;
+    pred.begin.p = T_b.translation();
+    pred.begin.q = Eigen::Quaterniond(T_b.linear()).normalized();
+    pred.end.p = T_e.translation();
+    pred.end.q = Eigen::Quaterniond(T_e.linear()).normalized();
+    cv_dp = T_be.translation();
+    cv_dq = Eigen::Quaterniond(T_be.linear()).normalized();
+  }
+
+  // --- BA over (x_b, x_e) with re-association (Sec. IV-C.2) ---
+  StateBlocks b = StateBlocks::fromState(pred.begin), e = StateBlocks::fromState(pred.end);
+  RightQuaternionManifold q_manifold;
+  const Matrix15d cons_cov = consistencyCovariance(cfg_.lidar_mode.consistency_sigma_p_m,
+                                                   cfg_.lidar_mode.consistency_sigma_q_rad, 1.0, 1.0, 1.0);
+  const LidarResidualConfig& lc = cfg_.lidar;
+  const double inv_sigma_l = 1.0 / std::sqrt(lc.point_variance_m2);
+  const int64_t deadline_ns = cfg_.solver.time_budget_ns > 0 ? t_start + cfg_.solver.time_budget_ns : 0;
+  std::vector<Association> assoc;
+  assoc.reserve(kps.size());
+  std::vector<Eigen::Vector3d> nbrs;
+  std::unique_ptr<ceres::Problem> problem;
+  for (int outer = 0; outer < cfg_.solver.max_outer_iterations; ++outer) {
+    if (outer > 0 && deadline_ns > 0 && now() > deadline_ns) {
+      rep.budget_exceeded = true;
+      break;
+    }
+    // Association: plane of the 20 nearest map points around each keypoint's current world position.
+    const int64_t ta = now();
+    const Eigen::Vector3d pb(b.p), pe(e.p);
+    const Eigen::Quaterniond qb(Eigen::Map<const Eigen::Quaterniond>(b.q)),
+        qe(Eigen::Map<const Eigen::Quaterniond>(e.q));
+    assoc.clear();
+    for (std::size_t i = 0; i < kps.size(); ++i) {
+      const Eigen::Vector3d pw = toWorld(kps[i], pb, qb, pe, qe);
+      if (map_.nearest(pw, lc.neighbours, &nbrs) < lc.min_neighbours) continue;
+      const PlaneFit plane = fitPlane(nbrs.data(), nbrs.size());
+      if (!plane.valid || plane.planarity < lc.min_planarity) continue;
+      if (std::abs(plane.normal.dot(pw) + plane.d) > lc.max_plane_distance_m) continue;
+      assoc.push_back({i, plane.normal, plane.d, std::pow(plane.planarity, lc.planarity_power)});
+    }
+    rep.associate_ns += now() - ta;
+    rep.residuals = assoc.size();
+    rep.outer_iterations = outer + 1;
+
+    const int64_t ts = now();
+    ceres::Problem::Options po;
+    po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    problem = std::make_unique<ceres::Problem>(po);
+    problem->AddParameterBlock(b.p, 3);
+    problem->AddParameterBlock(b.q, 4, &q_manifold);
+    problem->AddParameterBlock(e.p, 3);
+    problem->AddParameterBlock(e.q, 4, &q_manifold);
+    for (const Association& a : assoc) {
+      const double s = a.weight * inv_sigma_l;
+      problem->AddResidualBlock(new PointToPlaneFactor(kps[a.keypoint].y, kps[a.keypoint].alpha, a.normal, a.d, s),
+                                new ceres::HuberLoss(lc.huber_m * s), b.p, b.q, e.p, e.q);
+    }
+    problem->AddResidualBlock(new ConsistencyFactor(last_end_, cons_cov), nullptr, b.p, b.q, b.v, b.ba, b.bg);
+    problem->SetParameterBlockConstant(b.v);
+    problem->SetParameterBlockConstant(b.ba);
+    problem->SetParameterBlockConstant(b.bg);
+    problem->AddResidualBlock(
+        new MotionPriorFactor(cv_dp, cv_dq, cfg_.lidar_mode.cv_sigma_p_m, cfg_.lidar_mode.cv_sigma_q_rad), nullptr,
+        b.p, b.q, e.p, e.q);
+
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+    so.max_num_iterations = cfg_.solver.max_solver_iterations;
+    so.num_threads = 1;
+    so.logging_type = ceres::SILENT;
+    so.minimizer_progress_to_stdout = false;
+    BudgetCallback budget(now_ns_, deadline_ns);
+    so.callbacks.push_back(&budget);
+    const StateBlocks e_before = e;
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, problem.get(), &summary);
+    rep.solve_ns += now() - ts;
+    rep.solver_iterations += static_cast<int>(summary.iterations.size()) - 1;
+    rep.final_cost = summary.final_cost;
+    if (!finiteBlocks(b) || !finiteBlocks(e)) return reject(res, SweepRejectReason::kSolverFailure);
+    if (budget.hit) {
+      rep.budget_exceeded = true;
+      break;
+    }
+    const Eigen::Isometry3d dT = poseOf(e_before).inverse() * poseOf(e);
+    if (dT.translation().norm() < cfg_.solver.converged_translation_m &&
+        so3::log(dT.linear()).norm() < cfg_.solver.converged_rotation_rad)
+      break;
+  }
+  if (rep.budget_exceeded) ++counters_.budget_stops;
+
+  // --- covariance of the end pose: (J^T J)^-1 of the last problem over [p_b, θ_b, p_e, θ_e] ---
+  const int64_t tc = now();
+  if (problem) {
+    ceres::Problem::EvaluateOptions eo;
+    eo.parameter_blocks = {b.p, b.q, e.p, e.q};
+    ceres::CRSMatrix J;
+    if (problem->Evaluate(eo, nullptr, nullptr, nullptr, &J) && J.num_cols == 12) {
+      Eigen::Matrix<double, 12, 12> H = Eigen::Matrix<double, 12, 12>::Zero();
+      for (int r = 0; r < J.num_rows; ++r) {
+        for (int i = J.rows[r]; i < J.rows[r + 1]; ++i)
+          for (int k = J.rows[r]; k < J.rows[r + 1]; ++k) H(J.cols[i], J.cols[k]) += J.values[i] * J.values[k];
+      }
+      const Eigen::Matrix<double, 12, 12> P = H.ldlt().solve(Eigen::Matrix<double, 12, 12>::Identity());
+      if (P.allFinite()) res.covariance_end = P.bottomRightCorner<6, 6>();
+    }
+  }
+  rep.solve_ns += now() - tc;
+
+  // --- degeneracy: LiDAR information in translation, in equivalent perfect planes ---
+  Eigen::Matrix3d info_t = Eigen::Matrix3d::Zero();
+  for (const Association& a : assoc) info_t.noalias() += a.weight * a.weight * a.normal * a.normal.transpose();
+  rep.degeneracy_min_eigenvalue = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(info_t).eigenvalues()(0);
+
+  // --- outputs, then deskew with the optimised states and update the map (Sec. IV-D) ---
+  res.state.begin = b.toState();
+  res.state.end = e.toState();
+  res.state.begin.v = res.state.end.v =
+      (res.state.end.p - last_end_.p) / (1e-9 * static_cast<double>(sweep.t_end_ns - last_end_.t_ns));
+  addToMap(res.state);
+  prev_end_ = last_end_;
+  have_prev_end_ = true;
+  last_end_ = res.state.end;
+  const bool degraded =
+      rep.residuals < lc.min_residuals || rep.degeneracy_min_eigenvalue < cfg_.solver.degenerate_min_eigenvalue;
+  status_ = degraded ? EstimatorStatus::kDegraded : EstimatorStatus::kTracking;
+  if (degraded) ++counters_.degraded_sweeps;
+  ++counters_.sweeps_accepted;
+  res.accepted = true;
+  res.status = status_;
+  rep.total_ns = now() - t_start;
+  return res;
+}
+
+}  // namespace liwo

@@ -1,0 +1,215 @@
+// Estimator behaviour: tracking a known motion in a synthetic ray-cast room (with per-point times, so deskewing
+// matters), the injected clock and time budget, and every kind of bad input.
+#include <gtest/gtest.h>
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <limits>
+
+#include "liwo/core/estimator.hpp"
+#include "liwo/core/so3.hpp"
+
+namespace liwo {
+namespace {
+
+// Ground-truth sensor pose at time t (s): forward at 2 m/s while yawing at 0.2 rad/s.
+Eigen::Isometry3d truthPose(double t) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = so3::exp(Eigen::Vector3d(0, 0, 0.2 * t));
+  T.translation() = Eigen::Vector3d(2.0 * t - 3.0, 0.3 * t, 0.0);
+  return T;
+}
+
+// Distance along unit ray d from p to the inside of a box room with two pillars.
+double castRay(const Eigen::Vector3d& p, const Eigen::Vector3d& d) {
+  const Eigen::Vector3d lo(-20, -12, -1.8), hi(25, 14, 5);
+  double t = 1e9;
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(d[a]) < 1e-12) continue;
+    const double ta = ((d[a] > 0 ? hi[a] : lo[a]) - p[a]) / d[a];
+    if (ta > 0) t = std::min(t, ta);
+  }
+  // Axis-aligned pillars (slab test), so the room is not just six planes.
+  const Eigen::Vector3d plo[2] = {{5, 3, -1.8}, {-8, -6, -1.8}}, phi[2] = {{6, 4.5, 5}, {-6.5, -5, 5}};
+  for (int k = 0; k < 2; ++k) {
+    double t0 = 0, t1 = 1e9;
+    bool hit = true;
+    for (int a = 0; a < 3 && hit; ++a) {
+      if (std::abs(d[a]) < 1e-12) {
+        hit = p[a] >= plo[k][a] && p[a] <= phi[k][a];
+        continue;
+      }
+      double u = (plo[k][a] - p[a]) / d[a], v = (phi[k][a] - p[a]) / d[a];
+      if (u > v) std::swap(u, v);
+      t0 = std::max(t0, u);
+      t1 = std::min(t1, v);
+      hit = t0 <= t1;
+    }
+    if (hit && t0 > 0) t = std::min(t, t0);
+  }
+  return t;
+}
+
+// A 16-beam spinning sweep over [t0, t0 + 0.1 s], each point in the sensor frame of its own firing time; `rigid`
+// captures every point at the end pose instead (a motion-compensated sweep).
+Sweep makeSweep(uint64_t seq, double t0, bool rigid = false) {
+  Sweep s;
+  s.seq = seq;
+  s.t_begin_ns = static_cast<int64_t>(std::llround(t0 * 1e9));
+  s.t_end_ns = s.t_begin_ns + 100'000'000;
+  const int n_az = 720;
+  for (int i = 0; i < n_az; ++i) {
+    const double frac = (i + 0.5) / n_az;
+    const double t = rigid ? t0 + 0.1 : t0 + 0.1 * frac;
+    const Eigen::Isometry3d T = truthPose(t);
+    const double az = 2 * M_PI * frac;
+    for (int b = 0; b < 16; ++b) {
+      const double el = (-15.0 + 2.0 * b) * M_PI / 180.0;
+      const Eigen::Vector3d d_s(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+      const double r = castRay(T.translation(), T.linear() * d_s);
+      const Eigen::Vector3d x = r * d_s;
+      Point p;
+      p.x = static_cast<float>(x.x());
+      p.y = static_cast<float>(x.y());
+      p.z = static_cast<float>(x.z());
+      p.t_ns = rigid ? s.t_end_ns : s.t_begin_ns + static_cast<int64_t>(std::llround(0.1e9 * frac));
+      p.ring = static_cast<uint16_t>(b);
+      s.points.push_back(p);
+    }
+  }
+  return s;
+}
+
+TEST(Estimator, TracksAKnownMotionWithDeskew) {
+  EstimatorConfig cfg;
+  cfg.preprocess.voxel_size_m = 0.3;
+  cfg.preprocess.keypoint_voxel_m = 0.6;
+  Estimator est(cfg);
+  const Eigen::Isometry3d T0_inv = truthPose(0.1).inverse();  // world = LiDAR frame at the first sweep's end
+  for (int k = 0; k < 15; ++k) {
+    // The first sweep cannot be deskewed (no motion known yet), so it is given motion-compensated, as KITTI's.
+    const Sweep s = makeSweep(static_cast<uint64_t>(k), 0.1 * k, k == 0);
+    const SweepResult r = est.processSweep(s);
+    ASSERT_TRUE(r.accepted) << k << " " << rejectReasonName(r.reason);
+    const Eigen::Isometry3d truth = T0_inv * truthPose(0.1 * k + 0.1);
+    const Eigen::Vector3d p_err = r.state.end.p - truth.translation();
+    const double q_err = so3::log(r.state.end.q.toRotationMatrix().transpose() * truth.linear()).norm();
+    EXPECT_LT(p_err.norm(), 0.015) << "sweep " << k << " err " << p_err.transpose();
+    EXPECT_LT(q_err, 0.007) << "sweep " << k;  // measured <= 4.3 mrad (0.25 deg) over 1.5 s of yawing
+    if (k == 0) {
+      EXPECT_EQ(r.status, EstimatorStatus::kInitialising);
+    } else {
+      EXPECT_EQ(r.status, EstimatorStatus::kTracking) << "sweep " << k;
+      EXPECT_GT(r.report.residuals, 200u);
+      EXPECT_GT(r.report.degeneracy_min_eigenvalue, cfg.solver.degenerate_min_eigenvalue);
+      EXPECT_GE(r.report.outer_iterations, 1);
+      // The covariance is a proper covariance: symmetric positive definite and small for a well-constrained room.
+      const Eigen::Matrix<double, 6, 6> C = r.covariance_end;
+      EXPECT_LT((C - C.transpose()).norm(), 1e-9 * C.norm());
+      const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> es(C);
+      EXPECT_GT(es.eigenvalues()(0), 0.0);
+      EXPECT_LT(C.diagonal().head<3>().maxCoeff(), 1e-3);
+    }
+  }
+  EXPECT_EQ(est.counters().sweeps_accepted, 15u);
+  EXPECT_EQ(est.counters().sweeps_rejected, 0u);
+}
+
+TEST(Estimator, RejectsBadInputWithCountedReasons) {
+  Estimator est(EstimatorConfig{});
+  Sweep empty;
+  empty.t_end_ns = 100;
+  EXPECT_EQ(est.processSweep(empty).reason, SweepRejectReason::kEmptySweep);
+
+  Sweep backwards = makeSweep(1, 0.0);
+  std::swap(backwards.t_begin_ns, backwards.t_end_ns);
+  EXPECT_EQ(est.processSweep(backwards).reason, SweepRejectReason::kBadInterval);
+  Sweep too_long = makeSweep(1, 0.0);
+  too_long.t_end_ns = too_long.t_begin_ns + 5'000'000'000;
+  EXPECT_EQ(est.processSweep(too_long).reason, SweepRejectReason::kBadInterval);
+
+  Sweep all_nan = makeSweep(2, 0.0);
+  for (Point& p : all_nan.points) p.x = std::numeric_limits<float>::quiet_NaN();
+  const SweepResult r_nan = est.processSweep(all_nan);
+  EXPECT_EQ(r_nan.reason, SweepRejectReason::kTooFewPoints);
+  EXPECT_EQ(r_nan.report.invalid_points, all_nan.points.size());
+
+  ASSERT_TRUE(est.processSweep(makeSweep(3, 0.0)).accepted);
+  ASSERT_TRUE(est.processSweep(makeSweep(4, 0.1)).accepted);
+  const SweepResult again = est.processSweep(makeSweep(5, 0.1));  // same end time as the previous one
+  EXPECT_FALSE(again.accepted);
+  EXPECT_EQ(again.reason, SweepRejectReason::kNonMonotonic);
+
+  Sweep some_nan = makeSweep(6, 0.2);
+  for (std::size_t i = 0; i < some_nan.points.size(); i += 3)
+    some_nan.points[i].z = std::numeric_limits<float>::infinity();
+  const SweepResult r_some = est.processSweep(some_nan);
+  EXPECT_TRUE(r_some.accepted);
+  EXPECT_EQ(r_some.report.invalid_points, (some_nan.points.size() + 2) / 3);
+
+  const EstimatorCounters& c = est.counters();
+  EXPECT_EQ(c.rejected_empty, 1u);
+  EXPECT_EQ(c.rejected_bad_interval, 2u);
+  EXPECT_EQ(c.rejected_too_few_points, 1u);
+  EXPECT_EQ(c.rejected_non_monotonic, 1u);
+  EXPECT_EQ(c.sweeps_rejected, 5u);
+  EXPECT_EQ(c.sweeps_accepted, 3u);
+
+  est.addImu({});
+  ImuSample bad;
+  bad.t_ns = 10;
+  bad.acc_mps2.x() = std::numeric_limits<double>::quiet_NaN();
+  est.addImu(bad);
+  est.addImu({});  // same time stamp again
+  WheelSample w;
+  w.left_mps = std::numeric_limits<double>::infinity();
+  est.addWheel(w);
+  EXPECT_EQ(est.counters().imu_rejected, 2u);
+  EXPECT_EQ(est.counters().wheel_rejected, 1u);
+}
+
+TEST(Estimator, TimeJumpResetsTheMotionPriorAndIsCounted) {
+  Estimator est(EstimatorConfig{});
+  ASSERT_TRUE(est.processSweep(makeSweep(0, 0.0)).accepted);
+  ASSERT_TRUE(est.processSweep(makeSweep(1, 0.1)).accepted);
+  // 3 s later the car is 6 m further: far outside the constant-velocity guess of one sweep, and the jump is
+  // flagged.
+  const SweepResult r = est.processSweep(makeSweep(2, 3.0));
+  EXPECT_TRUE(r.report.time_jump);
+  EXPECT_EQ(est.counters().time_jumps, 1u);
+}
+
+TEST(Estimator, InjectedClockTimesStagesAndEnforcesTheBudget) {
+  int64_t fake_ns = 0;
+  EstimatorConfig cfg;
+  cfg.solver.time_budget_ns = 1;  // every solve is over budget at once
+  Estimator est(cfg, [&fake_ns] { return fake_ns += 1000; });
+  ASSERT_TRUE(est.processSweep(makeSweep(0, 0.0)).accepted);
+  const SweepResult r = est.processSweep(makeSweep(1, 0.1));
+  ASSERT_TRUE(r.accepted);
+  EXPECT_TRUE(r.report.budget_exceeded);
+  EXPECT_EQ(r.report.outer_iterations, 1);
+  EXPECT_EQ(est.counters().budget_stops, 1u);
+  EXPECT_GT(r.report.preprocess_ns, 0);
+  EXPECT_GT(r.report.associate_ns, 0);
+  EXPECT_GT(r.report.solve_ns, 0);
+  EXPECT_GT(r.report.map_update_ns, 0);
+  EXPECT_GE(r.report.total_ns, r.report.preprocess_ns + r.report.associate_ns + r.report.solve_ns);
+
+  Estimator no_clock(EstimatorConfig{});
+  ASSERT_TRUE(no_clock.processSweep(makeSweep(0, 0.0)).accepted);
+  const SweepResult r2 = no_clock.processSweep(makeSweep(1, 0.1));
+  EXPECT_EQ(r2.report.total_ns, 0);
+  EXPECT_FALSE(r2.report.budget_exceeded);
+}
+
+TEST(Estimator, InertialModesAreRefusedUntilWired) {
+  EstimatorConfig cfg;
+  cfg.mode = Mode::kLiwo;
+  Estimator est(cfg);
+  EXPECT_EQ(est.processSweep(makeSweep(0, 0.0)).reason, SweepRejectReason::kModeUnavailable);
+  EXPECT_EQ(est.counters().rejected_mode_unavailable, 1u);
+}
+
+}  // namespace
+}  // namespace liwo
