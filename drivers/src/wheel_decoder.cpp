@@ -63,6 +63,10 @@ WheelDecoder::WheelDecoder(const DbcDatabase& db, WheelDecoderConfig config) : c
   if (!config_.counter_signal.empty())
     counter_ = requireSignal(message_, config_.counter_signal, "message counter");
   if (!config_.checksum_signal.empty()) checksum_ = requireSignal(message_, config_.checksum_signal, "checksum");
+  if (!config_.left_direction_signal.empty())
+    left_dir_ = requireSignal(message_, config_.left_direction_signal, "left direction");
+  if (!config_.right_direction_signal.empty())
+    right_dir_ = requireSignal(message_, config_.right_direction_signal, "right direction");
   if (config_.checksum == WheelChecksumKind::LiwoSum8 && (!checksum_ || alignedByte(*checksum_) < 0))
     throw std::invalid_argument("LiwoSum8 needs checksum_signal naming an 8-bit byte-aligned signal");
   if (!(config_.max_speed_mps > 0.0)) throw std::invalid_argument("wheel max_speed_mps must be > 0");
@@ -106,7 +110,10 @@ std::optional<WheelSample> WheelDecoder::push(const CanFrame& f) {
   }
   std::optional<int64_t> msg_counter = counter_ ? dbcExtractRaw(*counter_, f) : std::nullopt;
   std::optional<int64_t> chk = checksum_ ? dbcExtractRaw(*checksum_, f) : std::nullopt;
-  if ((pulses ? !(raw_l && raw_r) : !(phys_l && phys_r)) || (counter_ && !msg_counter) || (checksum_ && !chk)) {
+  const std::optional<int64_t> dir_l = left_dir_ ? dbcExtractRaw(*left_dir_, f) : std::nullopt;
+  const std::optional<int64_t> dir_r = right_dir_ ? dbcExtractRaw(*right_dir_, f) : std::nullopt;
+  if ((pulses ? !(raw_l && raw_r) : !(phys_l && phys_r)) || (counter_ && !msg_counter) || (checksum_ && !chk) ||
+      (left_dir_ && !dir_l) || (right_dir_ && !dir_r)) {
     ++stats_.short_frames;
     return std::nullopt;
   }
@@ -139,13 +146,15 @@ std::optional<WheelSample> WheelDecoder::push(const CanFrame& f) {
     have_msg_counter_ = true;
     prev_msg_counter_ = c;
   }
-  if (pulses) return pushPulses(f, static_cast<uint64_t>(*raw_l), static_cast<uint64_t>(*raw_r));
+  const double sign_l = dir_l && *dir_l == config_.reverse_value ? -1.0 : 1.0;
+  const double sign_r = dir_r && *dir_r == config_.reverse_value ? -1.0 : 1.0;
+  if (pulses) return pushPulses(f, static_cast<uint64_t>(*raw_l), static_cast<uint64_t>(*raw_r), sign_l, sign_r);
 
   const double to_mps = config_.scale * (config_.unit == WheelSpeedUnit::Kmh ? 1.0 / 3.6 : 1.0);
   WheelSample s;
   s.t_ns = f.t_ns;
-  s.left_mps = *phys_l * to_mps;
-  s.right_mps = *phys_r * to_mps;
+  s.left_mps = sign_l * *phys_l * to_mps;
+  s.right_mps = sign_r * *phys_r * to_mps;
   have_prev_ = true;
   prev_t_ns_ = f.t_ns;
   if (!(std::abs(s.left_mps) <= config_.max_speed_mps) || !(std::abs(s.right_mps) <= config_.max_speed_mps)) {
@@ -156,7 +165,8 @@ std::optional<WheelSample> WheelDecoder::push(const CanFrame& f) {
   return s;
 }
 
-std::optional<WheelSample> WheelDecoder::pushPulses(const CanFrame& f, uint64_t left, uint64_t right) {
+std::optional<WheelSample> WheelDecoder::pushPulses(const CanFrame& f, uint64_t left, uint64_t right,
+                                                    double sign_l, double sign_r) {
   if (!have_prev_) {
     restart(f, left, right);
     return std::nullopt;
@@ -179,6 +189,8 @@ std::optional<WheelSample> WheelDecoder::pushPulses(const CanFrame& f, uint64_t 
     ++stats_.absurd_jumps;  // e.g. an ECU reset of the counter; the next frame continues from this one
     return std::nullopt;
   }
+  s.left_mps *= sign_l;  // the direction of the frame that closes the interval
+  s.right_mps *= sign_r;
   ++stats_.samples;
   return s;
 }

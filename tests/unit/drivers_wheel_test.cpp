@@ -214,6 +214,48 @@ TEST(WheelDecoder, BigEndianSignedSpeeds) {
   EXPECT_EQ(dec.stats().absurd_jumps, 1);
 }
 
+TEST(WheelDecoder, DirectionSignalsMakeReversingNegative) {
+  const DbcDatabase db = parseDbc(R"(BO_ 903 PUL: 6 ABS
+ SG_ RL : 16|8@1+ (0.5,0) [0|127.5] "pulse count" X
+ SG_ RR : 24|8@1+ (0.5,0) [0|127.5] "pulse count" X
+ SG_ DIR_RL : 36|2@1+ (1,0) [0|3] "" X
+ SG_ DIR_RR : 38|2@1+ (1,0) [0|3] "" X
+)");
+  const DbcMessage& m = *db.message(903);
+  WheelDecoderConfig c;
+  c.message_id = 903;
+  c.left_signal = "RL";
+  c.right_signal = "RR";
+  c.ticks_per_rev = 48;
+  c.left_diameter_m = c.right_diameter_m = 0.6;
+  c.left_direction_signal = "DIR_RL";
+  c.right_direction_signal = "DIR_RR";
+  c.reverse_value = 2;
+  WheelDecoder dec(db, c);
+  const double pulse_m = std::numbers::pi * 0.6 / 48;
+  auto frame = [&](int64_t t_ms, int pulses, int dir_l, int dir_r) {
+    CanFrame f = dbcEmptyFrame(m);
+    f.t_ns = t_ms * 1'000'000;
+    EXPECT_TRUE(dbcInsertRaw(*m.signal("RL"), pulses & 0xFF, f));
+    EXPECT_TRUE(dbcInsertRaw(*m.signal("RR"), pulses & 0xFF, f));
+    EXPECT_TRUE(dbcInsertRaw(*m.signal("DIR_RL"), dir_l, f));
+    EXPECT_TRUE(dbcInsertRaw(*m.signal("DIR_RR"), dir_r, f));
+    return f;
+  };
+  EXPECT_FALSE(dec.push(frame(0, 250, 1, 1)));
+  auto s = dec.push(frame(100, 254, 1, 1));  // 4 pulses forward in 0.1 s
+  ASSERT_TRUE(s);
+  EXPECT_NEAR(s->left_mps, 4 * pulse_m / 0.1, 1e-9);
+  s = dec.push(frame(200, 259, 2, 1));  // 5 pulses across the rollover, left wheel reversing
+  ASSERT_TRUE(s);
+  EXPECT_NEAR(s->left_mps, -5 * pulse_m / 0.1, 1e-9);
+  EXPECT_NEAR(s->right_mps, 5 * pulse_m / 0.1, 1e-9);
+  CanFrame shorty = frame(300, 260, 2, 2);
+  shorty.len = 4;  // the direction bits are in byte 4
+  EXPECT_FALSE(dec.push(shorty));
+  EXPECT_EQ(dec.stats().short_frames, 1);
+}
+
 TEST(WheelDecoder, BadConfigurationsAreRefusedWithTheirName) {
   const DbcDatabase db = liwoDbc();
   auto expectThrow = [&](WheelDecoderConfig c, const std::string& needle) {
@@ -249,6 +291,9 @@ TEST(WheelDecoder, BadConfigurationsAreRefusedWithTheirName) {
   c = pulseConfig();
   c.checksum_signal = "COUNTER";  // 4 bits: not a checksum byte
   expectThrow(c, "LiwoSum8");
+  c = pulseConfig();
+  c.left_direction_signal = "DIR_X";
+  expectThrow(c, "DIR_X");
 }
 
 }  // namespace

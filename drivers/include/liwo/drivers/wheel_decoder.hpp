@@ -34,6 +34,10 @@ struct WheelDecoderConfig {
   std::string counter_signal;   // message counter: gaps and repeats counted, repeated frames dropped
   std::string checksum_signal;  // checked with `checksum`, bad frames dropped
   WheelChecksumKind checksum = WheelChecksumKind::None;
+  // Optional direction signals (empty = always forward): raw value reverse_value means the wheel turns
+  // backwards, and its speed is negated (pulse counters alone cannot tell).
+  std::string left_direction_signal, right_direction_signal;
+  int64_t reverse_value = 1;
   double track_width_m = 0.0;  // not used for speeds; kept for yaw rate = (right - left) / track width
   // Plausibility limits.
   double max_speed_mps = 100.0;    // |speed| above this is an absurd jump: rejected
@@ -69,12 +73,13 @@ class WheelDecoder {
   double yawRateRadps(const WheelSample& s) const;
 
  private:
-  std::optional<WheelSample> pushPulses(const CanFrame& f, uint64_t left, uint64_t right);
+  std::optional<WheelSample> pushPulses(const CanFrame& f, uint64_t left, uint64_t right, double sign_l,
+                                        double sign_r);
   void restart(const CanFrame& f, uint64_t left, uint64_t right);
   WheelDecoderConfig config_;
   DbcMessage message_;
   DbcSignal left_, right_;  // copies, so a decoder does not depend on the database's lifetime
-  std::optional<DbcSignal> counter_, checksum_;
+  std::optional<DbcSignal> counter_, checksum_, left_dir_, right_dir_;
   uint32_t id_ = 0;
   bool extended_ = false;
   uint64_t counter_mask_ = 0;
