@@ -38,6 +38,8 @@ RecordingManifest sample() {
   m.wheel.signal_left = "RL";
   m.wheel.signal_right = "RR";
   m.wheel.signal_counter = "CNT";
+  m.wheel.signal_checksum = "SUM";
+  m.wheel.checksum_kind = "liwo_sum8";
   m.wheel.ticks_per_rev = 96;
   m.wheel.diameter_left_m = 0.6512;
   m.wheel.diameter_right_m = 0.6498;
@@ -66,7 +68,8 @@ TEST(Recording, ManifestRoundTrip) {
   EXPECT_DOUBLE_EQ(r.imu.acc_bias_random_walk, 3e-4);
   EXPECT_EQ(r.wheel.iface, "vcan0");
   EXPECT_EQ(r.wheel.signal_counter, "CNT");
-  EXPECT_EQ(r.wheel.signal_checksum, "");
+  EXPECT_EQ(r.wheel.signal_checksum, "SUM");
+  EXPECT_EQ(r.wheel.checksum_kind, "liwo_sum8");
   EXPECT_EQ(r.wheel.kind, "pulse");
   EXPECT_EQ(r.wheel.ticks_per_rev, 96);
   EXPECT_DOUBLE_EQ(r.wheel.diameter_left_m, 0.6512);
@@ -116,6 +119,7 @@ TEST(Recording, ErrorsNameTheKey) {
   expectError("missing", "  dbc: [^\\n]*\\n", "\n", "sensors.wheel.dbc");
   expectError("gravity", "gravity_mps2: \\[[^\\]]*\\]", "gravity_mps2: [0, 0]", "gravity_mps2");
   expectError("kind", "kind: pulse", "kind: hall", "sensors.wheel.kind");
+  expectError("sum", "checksum_kind: liwo_sum8", "checksum_kind: crc99", "sensors.wheel.checksum_kind");
 }
 
 TEST(Recording, MissingFileAndBadYaml) {

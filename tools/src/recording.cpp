@@ -184,6 +184,8 @@ RecordingManifest loadManifest(const std::filesystem::path& path_in) {
   m.wheel.signal_right = sig.get<std::string>("right");
   m.wheel.signal_counter = sig.get<std::string>("counter", "");
   m.wheel.signal_checksum = sig.get<std::string>("checksum", "");
+  m.wheel.checksum_kind =
+      wheel.has("checksum_kind") ? wheel.oneOf("checksum_kind", {"none", "liwo_sum8"}) : "none";
   m.wheel.kind = wheel.oneOf("kind", {"pulse", "speed"});
   if (m.wheel.kind == "pulse") {
     m.wheel.ticks_per_rev = wheel.get<int>("ticks_per_rev");
@@ -255,6 +257,7 @@ void saveManifest(const std::filesystem::path& path, const RecordingManifest& m)
   if (!m.wheel.signal_counter.empty()) out << YAML::Key << "counter" << YAML::Value << m.wheel.signal_counter;
   if (!m.wheel.signal_checksum.empty()) out << YAML::Key << "checksum" << YAML::Value << m.wheel.signal_checksum;
   out << YAML::EndMap;
+  out << YAML::Key << "checksum_kind" << YAML::Value << m.wheel.checksum_kind;
   out << YAML::Key << "kind" << YAML::Value << m.wheel.kind;
   out << YAML::Key << "ticks_per_rev" << YAML::Value << m.wheel.ticks_per_rev;
   out << YAML::Key << "rate_hz" << YAML::Value << m.wheel.rate_hz;

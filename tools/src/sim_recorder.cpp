@@ -14,6 +14,7 @@
 #include "liwo/drivers/imu_datagram.hpp"
 #include "liwo/drivers/pcap_file.hpp"
 #include "liwo/drivers/velodyne_encoder.hpp"
+#include "liwo/drivers/wheel_decoder.hpp"
 #include "liwo/tools/recording.hpp"
 
 namespace liwo::sim {
@@ -62,27 +63,34 @@ std::string rmcSentence(int64_t t_ns, const Eigen::Vector3d& p, double speed_mps
 }  // namespace
 
 WheelDbcNames findWheelSignals(const std::filesystem::path& dbc_path) {
+  // The first message with rear-left/right pulse counters (else speeds); status and quality signals are ignored.
   const DbcDatabase db = loadDbc(dbc_path);
-  for (const DbcMessage& m : db.messages) {
-    WheelDbcNames n;
-    for (const DbcSignal& s : m.signals) {
-      const std::string u = upper(s.name);
-      if (containsAny(u, {"CHECKSUM", "CRC", "CHKSUM"}))
-        n.checksum = s.name;
-      else if (containsAny(u, {"COUNTER", "CNT", "ALIVE"}) && !containsAny(u, {"PULSE", "TICK"}))
-        n.counter = s.name;
-      else if (containsAny(u, {"RL", "REAR_LEFT"}))
-        n.left = s.name;
-      else if (containsAny(u, {"RR", "REAR_RIGHT"}))
-        n.right = s.name;
-    }
-    if (!n.left.empty() && !n.right.empty()) {
-      n.message = m.name;
-      return n;
+  for (const bool want_pulses : {true, false}) {
+    for (const DbcMessage& m : db.messages) {
+      WheelDbcNames n;
+      for (const DbcSignal& s : m.signals) {
+        const std::string u = upper(s.name);
+        const bool pulse = containsAny(u, {"PULSE", "TICK", "PUL"});
+        if (containsAny(u, {"STATUS", "QUALITY", "VALID", "QF"})) continue;
+        if (containsAny(u, {"CHECKSUM", "CRC", "CHKSUM"}))
+          n.checksum = s.name;
+        else if (containsAny(u, {"COUNTER", "CNT", "ALIVE"}) && !pulse)
+          n.counter = s.name;
+        else if (pulse != want_pulses)
+          continue;
+        else if (containsAny(u, {"RL", "REAR_LEFT"}))
+          n.left = s.name;
+        else if (containsAny(u, {"RR", "REAR_RIGHT"}))
+          n.right = s.name;
+      }
+      if (!n.left.empty() && !n.right.empty() && want_pulses) {
+        n.message = m.name;
+        return n;
+      }
     }
   }
   throw std::runtime_error(
-      fmt::format("{}: no message with rear-left/rear-right wheel signals", dbc_path.string()));
+      fmt::format("{}: no message with rear-left/rear-right wheel pulse counters", dbc_path.string()));
 }
 
 SimStats runSimulation(const SimConfig& cfg, const SimOptions& opt) {
@@ -98,6 +106,7 @@ SimStats runSimulation(const SimConfig& cfg, const SimOptions& opt) {
   const DbcSignal& sig_l = *msg.signal(names.left);
   const DbcSignal& sig_r = *msg.signal(names.right);
   const DbcSignal* sig_cnt = names.counter.empty() ? nullptr : msg.signal(names.counter);
+  const DbcSignal* sig_sum = names.checksum.empty() ? nullptr : msg.signal(names.checksum);
   const uint64_t tick_modulo = uint64_t{1} << std::min<uint32_t>(sig_l.bit_length, 62);
   const std::filesystem::path dbc_copy = opt.out_dir / opt.dbc_path.filename();
   if (std::filesystem::absolute(opt.dbc_path) != std::filesystem::absolute(dbc_copy))
@@ -109,7 +118,7 @@ SimStats runSimulation(const SimConfig& cfg, const SimOptions& opt) {
 
   ImuSimConfig imu_cfg = cfg.imu;
   imu_cfg.noise = opt.noise;
-  {
+  if (opt.noise) {  // initial biases drawn per seed; exact runs have none
     Rng bias_rng(opt.seed, /*stream=*/3);
     for (int i = 0; i < 3; ++i) imu_cfg.gyro_bias0[i] += cfg.imu_gyro_bias_sigma * bias_rng.gaussian();
     for (int i = 0; i < 3; ++i) imu_cfg.acc_bias0[i] += cfg.imu_acc_bias_sigma * bias_rng.gaussian();
@@ -160,6 +169,7 @@ SimStats runSimulation(const SimConfig& cfg, const SimOptions& opt) {
       dbcInsertRaw(sig_r, static_cast<int64_t>(wheels.rightTicks(tick_modulo)), f);
       if (sig_cnt) dbcInsertRaw(*sig_cnt, can_count % (uint64_t{1} << sig_cnt->bit_length), f);
       ++can_count;
+      if (sig_sum && !fillLiwoSum8(*sig_sum, f)) throw std::runtime_error("checksum signal is not one byte");
       candump.write(f, "vcan0");
       ++stats.wheel_frames;
       t_wheel += wheel_period;
@@ -241,6 +251,7 @@ SimStats runSimulation(const SimConfig& cfg, const SimOptions& opt) {
   m.wheel.signal_right = names.right;
   m.wheel.signal_counter = names.counter;
   m.wheel.signal_checksum = names.checksum;
+  m.wheel.checksum_kind = names.checksum.empty() ? "none" : "liwo_sum8";
   m.wheel.kind = "pulse";
   m.wheel.ticks_per_rev = cfg.wheel.ticks_per_rev;
   m.wheel.rate_hz = cfg.wheel.rate_hz;

@@ -142,18 +142,26 @@ std::optional<Hit> intersectGround(const Ground& g, const Eigen::Vector3d& o, co
     if (t <= t_min || t >= t_max) return std::nullopt;
     return makeHit(t, normalAt(t), d, g.reflectivity);
   }
-  // Hills: march with steps that cannot cross the surface (|f'| <= L), then refine the bracketed root.
-  const double L = std::abs(d.z()) + g.maxSlope() * std::hypot(d.x(), d.y()) + 1e-9;
-  double t = std::max(t_min, 0.0);
+  const auto t = marchGround(g, o, d, std::max(t_min, 0.0), t_max);
+  if (!t || *t <= t_min) return std::nullopt;
+  return makeHit(*t, normalAt(*t), d, g.reflectivity);
+}
+
+std::optional<double> marchGround(const Ground& g, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_a,
+                                  double t_b, double max_slope) {
+  // March with steps that cannot cross the surface (|f'| <= L), then refine the bracketed root.
+  auto f = [&](double t) { return o.z() + t * d.z() - g.height(o.x() + t * d.x(), o.y() + t * d.y()); };
+  const double L = std::abs(d.z()) + (max_slope < 0 ? g.maxSlope() : max_slope) * std::hypot(d.x(), d.y()) + 1e-9;
+  double t = t_a;
   double ft = f(t);
-  if (ft <= 0.0) return std::nullopt;  // starts below ground
-  for (int it = 0; it < 512 && t < t_max; ++it) {
+  if (ft <= 0.0) return t;  // at or below the ground already
+  for (int it = 0; it < 4096 && t < t_b; ++it) {
     const double step = std::max(ft / L, 0.05 + 0.002 * t);
-    const double t_next = std::min(t + step, t_max);
+    const double t_next = std::min(t + step, t_b);
     const double f_next = f(t_next);
     if (f_next <= 0.0) {
       double a = t, fa = ft, b = t_next, fb = f_next;  // Illinois-style false position
-      for (int k = 0; k < 40 && b - a > 1e-5; ++k) {
+      for (int k = 0; k < 40 && b - a > 2e-4; ++k) {   // 0.2 mm: a tenth of the range resolution
         const double m = b - fb * (b - a) / (fb - fa);
         const double fm = f(m);
         if (fm > 0.0) {
@@ -166,9 +174,7 @@ std::optional<Hit> intersectGround(const Ground& g, const Eigen::Vector3d& o, co
           fa *= 0.5;
         }
       }
-      const double th = 0.5 * (a + b);
-      if (th <= t_min || th >= t_max) return std::nullopt;
-      return makeHit(th, normalAt(th), d, g.reflectivity);
+      return 0.5 * (a + b);
     }
     t = t_next;
     ft = f_next;
@@ -191,6 +197,7 @@ Scene::Scene(SceneGeometry geometry, double cell_m) : geo_(std::move(geometry)),
     bounds.emplace_back(s.center.x() - s.radius_m, s.center.y() - s.radius_m, s.center.x() + s.radius_m,
                         s.center.y() + s.radius_m);
   stamp_.assign(bounds.size(), 0);
+  buildGroundGrid();
   if (bounds.empty()) return;
   Eigen::Vector2d lo(kInf, kInf), hi(-kInf, -kInf);
   for (const auto& b : bounds) {
@@ -226,6 +233,93 @@ Scene::Scene(SceneGeometry geometry, double cell_m) : geo_(std::move(geometry)),
     forCells(bounds[id], [&](size_t c) { items_[counts[c]++] = id; });
 }
 
+void Scene::buildGroundGrid() {
+  const Ground& g = geo_.ground;
+  if (g.hills.empty()) return;
+  // Cover the objects and the hills, with a LiDAR range of margin.
+  Eigen::Vector2d lo(kInf, kInf), hi(-kInf, -kInf);
+  for (const Hill& h : g.hills) {
+    lo = lo.cwiseMin(h.center - Eigen::Vector2d::Constant(3.0 * h.sigma_m));
+    hi = hi.cwiseMax(h.center + Eigen::Vector2d::Constant(3.0 * h.sigma_m));
+  }
+  for (const Box& b : geo_.boxes) {
+    lo = lo.cwiseMin(b.center.head<2>());
+    hi = hi.cwiseMax(b.center.head<2>());
+  }
+  constexpr double kMargin = 150.0;
+  lo -= Eigen::Vector2d::Constant(kMargin);
+  hi += Eigen::Vector2d::Constant(kMargin);
+  g_cell_m_ = std::max(2.0, std::sqrt((hi - lo).prod() / 4e6));  // at most ~4 M cells
+  g_origin_ = lo;
+  g_nx_ = static_cast<int>(std::ceil((hi.x() - lo.x()) / g_cell_m_));
+  g_ny_ = static_cast<int>(std::ceil((hi.y() - lo.y()) / g_cell_m_));
+  g_max_.resize(static_cast<size_t>(g_nx_) * g_ny_);
+  g_slope_.resize(g_max_.size());
+  // Over a 3x3 lattice per cell: max height and slope, plus what the slope (resp. curvature) bound allows at
+  // the farthest distance (0.36 cell) of any point of the cell from the lattice.
+  double curvature = 0.0;
+  for (const Hill& h : g.hills) curvature += std::abs(h.height_m) / (h.sigma_m * h.sigma_m);
+  const double reach = 0.36 * g_cell_m_;
+  for (int y = 0; y < g_ny_; ++y)
+    for (int x = 0; x < g_nx_; ++x) {
+      double m = -kInf, sl = 0.0;
+      for (int j = 0; j < 3; ++j)
+        for (int i = 0; i < 3; ++i) {
+          const double px = g_origin_.x() + (x + 0.5 * i) * g_cell_m_,
+                       py = g_origin_.y() + (y + 0.5 * j) * g_cell_m_;
+          m = std::max(m, g.height(px, py));
+          sl = std::max(sl, g.gradient(px, py).norm());
+        }
+      const double slope = std::min(g.maxSlope(), sl + curvature * reach);
+      g_slope_[static_cast<size_t>(y) * g_nx_ + x] = static_cast<float>(slope * 1.01 + 1e-4);
+      g_max_[static_cast<size_t>(y) * g_nx_ + x] = static_cast<float>(m + slope * reach + 0.01);
+    }
+}
+
+std::optional<Hit> Scene::castGround(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
+                                     double t_max) const {
+  const Ground& g = geo_.ground;
+  if (g_max_.empty()) return intersectGround(g, o, d, t_min, t_max);
+  const Eigen::Vector2d o2(o.x() - g_origin_.x(), o.y() - g_origin_.y());
+  const int cx0 = static_cast<int>(std::floor(o2.x() / g_cell_m_)),
+            cy0 = static_cast<int>(std::floor(o2.y() / g_cell_m_));
+  if (cx0 < 0 || cy0 < 0 || cx0 >= g_nx_ || cy0 >= g_ny_) return intersectGround(g, o, d, t_min, t_max);
+  auto hitAt = [&](double t) -> std::optional<Hit> {
+    if (t <= t_min || t >= t_max) return std::nullopt;
+    const Eigen::Vector2d gr = g.gradient(o.x() + t * d.x(), o.y() + t * d.y());
+    return makeHit(t, Eigen::Vector3d(-gr.x(), -gr.y(), 1.0).normalized(), d, g.reflectivity);
+  };
+  int cx = cx0, cy = cy0;
+  const int sx = d.x() > 0 ? 1 : -1, sy = d.y() > 0 ? 1 : -1;
+  const double dtx = std::abs(d.x()) < 1e-15 ? kInf : g_cell_m_ / std::abs(d.x());
+  const double dty = std::abs(d.y()) < 1e-15 ? kInf : g_cell_m_ / std::abs(d.y());
+  double tx = std::abs(d.x()) < 1e-15 ? kInf : ((cx + (sx > 0 ? 1 : 0)) * g_cell_m_ - o2.x()) / d.x();
+  double ty = std::abs(d.y()) < 1e-15 ? kInf : ((cy + (sy > 0 ? 1 : 0)) * g_cell_m_ - o2.y()) / d.y();
+  double t_in = std::max(t_min, 0.0);
+  while (t_in < t_max) {
+    const double t_out = std::min({tx, ty, t_max});
+    const double z_low = o.z() + std::min(t_in * d.z(), t_out * d.z());
+    const size_t cell = static_cast<size_t>(cy) * g_nx_ + cx;
+    if (z_low <= g_max_[cell]) {  // the ray may touch the ground in this cell
+      if (const auto t = marchGround(g, o, d, t_in, t_out, g_slope_[cell])) return hitAt(*t);
+    }
+    t_in = t_out;
+    if (t_out >= t_max) break;
+    if (tx < ty) {
+      cx += sx;
+      tx += dtx;
+    } else {
+      cy += sy;
+      ty += dty;
+    }
+    if (cx < 0 || cy < 0 || cx >= g_nx_ || cy >= g_ny_) {  // left the grid: plain march for the rest
+      const auto t = marchGround(g, o, d, t_in, t_max);
+      return t ? hitAt(*t) : std::nullopt;
+    }
+  }
+  return std::nullopt;
+}
+
 void Scene::testCell(int cx, int cy, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
                      std::optional<Hit>& best, double& t_best) {
   const size_t cell = static_cast<size_t>(cy) * nx_ + cx;
@@ -249,7 +343,7 @@ void Scene::testCell(int cx, int cy, const Eigen::Vector3d& o, const Eigen::Vect
 }
 
 std::optional<Hit> Scene::cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max) {
-  std::optional<Hit> best = intersectGround(geo_.ground, o, d, t_min, t_max);
+  std::optional<Hit> best = castGround(o, d, t_min, t_max);
   double t_best = best ? best->range_m : t_max;
   if (items_.empty()) return best;
   if (++ray_id_ == 0) {  // stamp wrap-around: clear once every 2^32 rays

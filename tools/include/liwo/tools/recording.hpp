@@ -37,10 +37,11 @@ struct WheelManifest {
   std::string message;  // DBC message name of the wheel frame
   std::string signal_left;
   std::string signal_right;
-  std::string signal_counter;   // message counter signal ("" = none)
-  std::string signal_checksum;  // checksum signal ("" = none)
-  std::string kind = "pulse";   // pulse: rollover tick counters; speed: wheel speeds
-  int ticks_per_rev = 0;        // pulse kind only
+  std::string signal_counter;          // message counter signal ("" = none)
+  std::string signal_checksum;         // checksum signal ("" = none)
+  std::string checksum_kind = "none";  // none | liwo_sum8 (docs/can.md)
+  std::string kind = "pulse";          // pulse: rollover tick counters; speed: wheel speeds
+  int ticks_per_rev = 0;               // pulse kind only
   double rate_hz = 50.0;
   double diameter_left_m = 0.0;
   double diameter_right_m = 0.0;

@@ -21,7 +21,7 @@ struct SimOptions {
   std::filesystem::path out_dir;
   std::filesystem::path dbc_path;  // the wheel DBC (copied into the recording)
   std::string generator;           // written to the manifest
-  bool noise = true;               // false: exact IMU, no LiDAR range noise/dropouts (for tests)
+  bool noise = true;               // false: exact IMU (no noise, no biases), no LiDAR range noise/dropouts
   bool lidar = true;               // false: skip the LiDAR (fast IMU/wheel-only runs)
   double gt_rate_hz = 100.0;
   double position_packet_rate_hz = 1.0;

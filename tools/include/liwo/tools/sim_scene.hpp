@@ -76,6 +76,11 @@ std::optional<Hit> intersectSphere(const Sphere& s, const Eigen::Vector3d& o, co
 std::optional<Hit> intersectGround(const Ground& g, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
                                    double t_min, double t_max);
 
+// The first ground crossing of the ray in [t_a, t_b] (t_a if the ray starts at or below the ground).
+// max_slope: a bound of |gradient| along that part of the ray (default: the global Ground::maxSlope()).
+std::optional<double> marchGround(const Ground& g, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_a,
+                                  double t_b, double max_slope = -1.0);
+
 // The scene with its acceleration grid. Not thread-safe (per-ray mailbox stamps); use one per thread.
 class Scene {
  public:
@@ -88,6 +93,9 @@ class Scene {
   size_t primitiveCount() const { return geo_.boxes.size() + geo_.cylinders.size() + geo_.spheres.size(); }
 
  private:
+  std::optional<Hit> castGround(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
+                                double t_max) const;
+  void buildGroundGrid();
   void testCell(int cx, int cy, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
                 std::optional<Hit>& best, double& t_best);
 
@@ -99,6 +107,12 @@ class Scene {
   std::vector<uint32_t> items_;       // primitive id: boxes, then cylinders, then spheres
   std::vector<uint32_t> stamp_;       // per primitive: last ray that tested it
   uint32_t ray_id_ = 0;
+  // Hilly ground: an upper bound of the height per cell, so a ray skips the cells it passes above.
+  double g_cell_m_ = 2.0;
+  Eigen::Vector2d g_origin_ = Eigen::Vector2d::Zero();
+  int g_nx_ = 0, g_ny_ = 0;
+  std::vector<float> g_max_;    // height bound per cell
+  std::vector<float> g_slope_;  // |gradient| bound per cell
 };
 
 }  // namespace liwo::sim
