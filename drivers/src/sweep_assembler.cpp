@@ -16,6 +16,7 @@ double wrap360(double deg) {
 SweepAssembler::SweepAssembler(Model model, const SweepAssemblerConfig& config) : model_(model), config_(config) {
   config_.slices_per_rotation = std::max(1, config_.slices_per_rotation);
   config_.pool_size = std::max(2, config_.pool_size);
+  config_.cut_azimuth_deg = wrap360(config_.cut_azimuth_deg);
   slice_width_deg_ = 360.0 / config_.slices_per_rotation;
   size_t reserve = config_.reserve_points;
   if (reserve == 0) {
@@ -116,15 +117,20 @@ void SweepAssembler::add(const PacketSummary& packet, std::span<const Point> poi
 
   const size_t n = std::min(points.size(), infos.size());
   for (size_t i = 0; i < n; ++i) {
-    const double rel = wrap360(infos[i].sequence_azimuth_deg - config_.cut_azimuth_deg);
-    const int slice = std::min(static_cast<int>(rel / slice_width_deg_), config_.slices_per_rotation - 1);
-    const bool wrapped = rel < prev_rel_deg_ - 180.0;  // crossed the cut (needed when there is one slice)
-    prev_rel_deg_ = rel;
-    if (slice != current_slice_ || wrapped) {
-      const bool boundary = current_slice_ >= 0;  // a crossing seen inside continuous data
-      endSweep(boundary);
-      current_slice_ = slice;
-      startSweep(boundary);
+    const float az = infos[i].sequence_azimuth_deg;
+    if (az != prev_az_deg_ || current_slice_ < 0) {  // points of one firing sequence share its azimuth
+      prev_az_deg_ = az;
+      double rel = az - config_.cut_azimuth_deg;  // both in [0, 360)
+      if (rel < 0.0) rel += 360.0;
+      const int slice = std::min(static_cast<int>(rel / slice_width_deg_), config_.slices_per_rotation - 1);
+      const bool wrapped = rel < prev_rel_deg_ - 180.0;  // crossed the cut (needed when there is one slice)
+      prev_rel_deg_ = rel;
+      if (slice != current_slice_ || wrapped) {
+        const bool boundary = current_slice_ >= 0;  // a crossing seen inside continuous data
+        endSweep(boundary);
+        current_slice_ = slice;
+        startSweep(boundary);
+      }
     }
     if (current_ < 0) continue;  // defensive: the sweep just ended is always there to recycle
     Sweep& s = pool_[current_];

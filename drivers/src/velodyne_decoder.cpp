@@ -48,7 +48,13 @@ float wrap360(float deg) {
 
 void sinCosDeg(float deg, float& s, float& c) {
   const TrigTable& t = trigTable();
-  const float steps = wrap360(deg) * 100.f;
+  // Decoded azimuths are within a few degrees of [0, 360): avoid fmod on the hot path.
+  if (deg < 0.f)
+    deg += 360.f;
+  else if (deg >= 360.f)
+    deg -= 360.f;
+  if (!(deg >= 0.f && deg < 360.f)) deg = wrap360(deg);
+  const float steps = deg * 100.f;
   int i = static_cast<int>(steps);
   if (i >= kTableSteps) i = kTableSteps - 1;
   const float f = steps - static_cast<float>(i);

@@ -79,6 +79,7 @@ class SweepAssembler {
   bool current_at_boundary_ = false;
   int current_slice_ = -1;
   double prev_rel_deg_ = 0.0;
+  float prev_az_deg_ = -1.f;
   bool have_prev_packet_ = false;
   PacketSummary prev_packet_;
   uint64_t next_seq_ = 0;
