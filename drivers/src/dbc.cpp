@@ -237,8 +237,8 @@ DbcDatabase parseDbc(std::string_view text, const std::string& source) {
   DbcMessage* current = nullptr;
   DbcMessage
       discarded;  // Vector's VECTOR__INDEPENDENT_SIG_MSG pseudo message: its signals are parsed, then dropped
-  bool in_ns_list = false;  // the "NS_ :" block lists keywords on indented lines
-  size_t pos = 0;
+  bool in_ns_list = false;                                // the "NS_ :" block lists keywords on indented lines
+  size_t pos = text.starts_with("\xEF\xBB\xBF") ? 3 : 0;  // UTF-8 byte order mark from Windows editors
   int line_no = 0;
   while (pos < text.size()) {
     size_t eol = text.find('\n', pos);

@@ -215,6 +215,14 @@ TEST(Dbc, EncodeRoundsAndClamps) {
   EXPECT_FALSE(dbcEncode(s, 1.0, f));
 }
 
+TEST(Dbc, AcceptsByteOrderMarkAndCrlf) {
+  const DbcDatabase db =
+      parseDbc("\xEF\xBB\xBFVERSION \"\"\r\n\r\nBO_ 5 M: 2 X\r\n SG_ S : 0|12@1+ (1,0) [0|0] \"\" X\r\n");
+  ASSERT_EQ(db.messages.size(), 1u);
+  ASSERT_EQ(db.messages[0].signals.size(), 1u);
+  EXPECT_EQ(db.messages[0].signals[0].bit_length, 12u);
+}
+
 void expectParseError(const std::string& text, int line) {
   try {
     parseDbc(text, "bad.dbc");
