@@ -19,7 +19,8 @@ PlaneFit fitPlane(const Eigen::Vector3d* points, std::size_t n) {
     cov.noalias() += c * c.transpose();
   }
   cov /= static_cast<double>(n);
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);  // ascending eigenvalues
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es;
+  es.computeDirect(cov);  // closed form for 3x3, ascending eigenvalues; much faster than the iterative solver
   const Eigen::Vector3d ev = es.eigenvalues().cwiseMax(0.0);
   const double s1 = std::sqrt(ev(2)), s2 = std::sqrt(ev(1)), s3 = std::sqrt(ev(0));
   if (!(s1 > 1e-9)) return f;

@@ -1,0 +1,54 @@
+#include <gtest/gtest.h>
+
+#include <stdexcept>
+
+#include "liwo/tools/estimator_config_yaml.hpp"
+#include "test_data.hpp"
+
+namespace liwo::tools {
+namespace {
+
+std::string errorOf(const std::string& yaml) {
+  try {
+    parseEstimatorConfig(yaml, "t.yaml");
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(EstimatorConfigYaml, ShippedKittiConfigLoads) {
+  const EstimatorConfig c = loadEstimatorConfig(test::sourceDir() / "config/kitti.yaml");
+  EXPECT_EQ(c.mode, Mode::kLidar);
+  EXPECT_DOUBLE_EQ(c.preprocess.voxel_size_m, 0.5);
+  EXPECT_DOUBLE_EQ(c.map.voxel_size_m, 1.0);
+  EXPECT_EQ(c.map.max_points_per_voxel, 20);
+  EXPECT_EQ(c.solver.time_budget_ns, 0);
+}
+
+TEST(EstimatorConfigYaml, ParsesValuesAndUnits) {
+  const EstimatorConfig c = parseEstimatorConfig(
+      "mode: liwo\nsolver: {time_budget_s: 0.05}\nextrinsics: {T_imu_lidar: [1, 2, 3, 0, 0, 0, 2]}\n", "t.yaml");
+  EXPECT_EQ(c.mode, Mode::kLiwo);
+  EXPECT_EQ(c.solver.time_budget_ns, 50'000'000);
+  EXPECT_TRUE(c.extrinsics.T_imu_lidar.translation().isApprox(Eigen::Vector3d(1, 2, 3)));
+  EXPECT_TRUE(c.extrinsics.T_imu_lidar.linear().isApprox(Eigen::Matrix3d::Identity()));
+  EXPECT_EQ(parseEstimatorConfig("", "t.yaml").mode, Mode::kLidar);
+}
+
+TEST(EstimatorConfigYaml, ErrorsNameTheKey) {
+  EXPECT_NE(errorOf("lidar: {huber_m: -1}").find("t.yaml: lidar.huber_m: must be > 0"), std::string::npos);
+  EXPECT_NE(errorOf("lidr: {huber_m: 1}").find("lidr: unknown key"), std::string::npos);
+  EXPECT_NE(errorOf("map: {voxel_size: 1}").find("map.voxel_size: unknown key"), std::string::npos);
+  EXPECT_NE(errorOf("mode: fast").find("mode: expected lidar, lio or liwo"), std::string::npos);
+  EXPECT_NE(errorOf("map: {max_points_per_voxel: abc}").find("map.max_points_per_voxel: expected an integer"),
+            std::string::npos);
+  EXPECT_NE(errorOf("preprocess: {min_range_m: 50, max_range_m: 10}").find("preprocess.max_range_m"),
+            std::string::npos);
+  EXPECT_NE(errorOf("extrinsics: {T_imu_lidar: [1, 2]}").find("extrinsics.T_imu_lidar"), std::string::npos);
+  EXPECT_NE(errorOf("lidar: [1, 2").find("YAML syntax error"), std::string::npos);
+  EXPECT_NE(errorOf("lidar: 3").find("lidar: expected a mapping"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace liwo::tools

@@ -1,0 +1,176 @@
+#include "liwo/tools/estimator_config_yaml.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+
+namespace liwo::tools {
+namespace {
+
+struct Ctx {
+  std::string name;
+  [[noreturn]] void fail(const std::string& key, const std::string& what) const {
+    throw std::runtime_error(name + ": " + key + ": " + what);
+  }
+};
+
+// Reads the keys of one mapping with a handler per key; anything else is an error naming the key.
+void readSection(const Ctx& c, const YAML::Node& node, const std::string& prefix,
+                 const std::map<std::string, std::function<void(const YAML::Node&, const std::string&)>>& keys) {
+  if (!node.IsMap()) c.fail(prefix.empty() ? "(top level)" : prefix, "expected a mapping");
+  for (const auto& kv : node) {
+    const std::string k = kv.first.as<std::string>();
+    const std::string full = prefix.empty() ? k : prefix + "." + k;
+    const auto it = keys.find(k);
+    if (it == keys.end()) c.fail(full, "unknown key");
+    it->second(kv.second, full);
+  }
+}
+
+double num(const Ctx& c, const YAML::Node& n, const std::string& key, double lo, double hi, bool lo_open = true) {
+  double v = 0;
+  try {
+    v = n.as<double>();
+  } catch (const YAML::Exception&) {
+    c.fail(key, "expected a number");
+  }
+  std::ostringstream got;
+  got << " (got " << v << ")";
+  if (!std::isfinite(v)) c.fail(key, "must be finite");
+  if (lo_open ? !(v > lo) : !(v >= lo))
+    c.fail(key, std::string("must be ") + (lo_open ? "> " : ">= ") + std::to_string(lo) + got.str());
+  if (v > hi) c.fail(key, "must be <= " + std::to_string(hi) + got.str());
+  return v;
+}
+
+int64_t integer(const Ctx& c, const YAML::Node& n, const std::string& key, int64_t lo, int64_t hi) {
+  int64_t v = 0;
+  try {
+    v = n.as<int64_t>();
+  } catch (const YAML::Exception&) {
+    c.fail(key, "expected an integer");
+  }
+  if (v < lo || v > hi)
+    c.fail(key,
+           "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "] (got " + std::to_string(v) + ")");
+  return v;
+}
+
+Eigen::Isometry3d pose(const Ctx& c, const YAML::Node& n, const std::string& key) {
+  if (!n.IsSequence() || n.size() != 7) c.fail(key, "expected [x, y, z, qx, qy, qz, qw]");
+  double v[7];
+  for (std::size_t i = 0; i < 7; ++i) v[i] = num(c, n[i], key + "[" + std::to_string(i) + "]", -1e6, 1e6);
+  Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
+  if (q.norm() < 1e-6) c.fail(key, "zero quaternion");
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = q.normalized().toRotationMatrix();
+  T.translation() << v[0], v[1], v[2];
+  return T;
+}
+
+}  // namespace
+
+EstimatorConfig parseEstimatorConfig(const std::string& yaml_text, const std::string& name) {
+  const Ctx c{name};
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    throw std::runtime_error(name + ": YAML syntax error: " + e.what());
+  }
+  EstimatorConfig cfg;
+  if (root.IsNull()) return cfg;
+  constexpr double kBig = 1e9;
+  using H = std::function<void(const YAML::Node&, const std::string&)>;
+  const auto D = [&](double& f, double lo, double hi, bool lo_open = true) -> H {
+    return [&c, &f, lo, hi, lo_open](const YAML::Node& n, const std::string& k) {
+      f = num(c, n, k, lo, hi, lo_open);
+    };
+  };
+  const auto Z = [&](std::size_t& f, int64_t lo, int64_t hi) -> H {
+    return [&c, &f, lo, hi](const YAML::Node& n, const std::string& k) {
+      f = static_cast<std::size_t>(integer(c, n, k, lo, hi));
+    };
+  };
+  const auto I = [&](int& f, int64_t lo, int64_t hi) -> H {
+    return [&c, &f, lo, hi](const YAML::Node& n, const std::string& k) {
+      f = static_cast<int>(integer(c, n, k, lo, hi));
+    };
+  };
+  const auto Ns = [&](int64_t& f, double lo_s, double hi_s, bool lo_open) -> H {  // seconds in YAML, ns inside
+    return [&c, &f, lo_s, hi_s, lo_open](const YAML::Node& n, const std::string& k) {
+      f = static_cast<int64_t>(std::llround(num(c, n, k, lo_s, hi_s, lo_open) * 1e9));
+    };
+  };
+  PreprocessConfig& pp = cfg.preprocess;
+  VoxelMapConfig& mp = cfg.map;
+  LidarResidualConfig& li = cfg.lidar;
+  SolverConfig& so = cfg.solver;
+  LidarModeConfig& lm = cfg.lidar_mode;
+  InputGuardConfig& gu = cfg.guard;
+  const auto section = [&](std::map<std::string, H> keys) -> H {
+    return [&c, keys](const YAML::Node& n, const std::string& k) { readSection(c, n, k, keys); };
+  };
+  readSection(
+      c, root, "",
+      {{"mode",
+        [&](const YAML::Node& n, const std::string& k) {
+          const auto m = parseMode(n.IsScalar() ? n.Scalar() : std::string());
+          if (!m) c.fail(k, "expected lidar, lio or liwo");
+          cfg.mode = *m;
+        }},
+       {"extrinsics",
+        section({{"T_imu_lidar",
+                  [&](const YAML::Node& n, const std::string& k) { cfg.extrinsics.T_imu_lidar = pose(c, n, k); }},
+                 {"T_imu_wheel", [&](const YAML::Node& n,
+                                     const std::string& k) { cfg.extrinsics.T_imu_wheel = pose(c, n, k); }}})},
+       {"preprocess", section({{"voxel_size_m", D(pp.voxel_size_m, 0.01, 10)},
+                               {"min_range_m", D(pp.min_range_m, 0, 1000, false)},
+                               {"max_range_m", D(pp.max_range_m, 0, 10000)},
+                               {"point_stride", I(pp.point_stride, 1, 1000)},
+                               {"keypoint_voxel_m", D(pp.keypoint_voxel_m, 0.01, 20)},
+                               {"max_keypoints", Z(pp.max_keypoints, 0, 1'000'000)}})},
+       {"map", section({{"voxel_size_m", D(mp.voxel_size_m, 0.05, 20)},
+                        {"max_points_per_voxel", I(mp.max_points_per_voxel, 1, 1000)},
+                        {"min_point_spacing_m", D(mp.min_point_spacing_m, 0, 10, false)},
+                        {"max_distance_m", D(mp.max_distance_m, 1, 100000)}})},
+       {"lidar", section({{"neighbours", Z(li.neighbours, 3, 200)},
+                          {"min_neighbours", Z(li.min_neighbours, 3, 200)},
+                          {"max_plane_distance_m", D(li.max_plane_distance_m, 0, 100)},
+                          {"min_planarity", D(li.min_planarity, 0, 1, false)},
+                          {"planarity_power", D(li.planarity_power, 0, 10, false)},
+                          {"point_variance_m2", D(li.point_variance_m2, 0, kBig)},
+                          {"huber_m", D(li.huber_m, 0, 100)},
+                          {"min_residuals", Z(li.min_residuals, 0, 1'000'000)}})},
+       {"solver", section({{"max_outer_iterations", I(so.max_outer_iterations, 1, 100)},
+                           {"max_solver_iterations", I(so.max_solver_iterations, 1, 1000)},
+                           {"converged_translation_m", D(so.converged_translation_m, 0, 10, false)},
+                           {"converged_rotation_rad", D(so.converged_rotation_rad, 0, 1, false)},
+                           {"time_budget_s", Ns(so.time_budget_ns, 0, 100, false)},
+                           {"degenerate_min_eigenvalue", D(so.degenerate_min_eigenvalue, 0, kBig, false)}})},
+       {"lidar_mode", section({{"consistency_sigma_p_m", D(lm.consistency_sigma_p_m, 0, kBig)},
+                               {"consistency_sigma_q_rad", D(lm.consistency_sigma_q_rad, 0, kBig)},
+                               {"cv_sigma_p_m", D(lm.cv_sigma_p_m, 0, kBig)},
+                               {"cv_sigma_q_rad", D(lm.cv_sigma_q_rad, 0, kBig)}})},
+       {"guard", section({{"max_sweep_duration_s", Ns(gu.max_sweep_duration_ns, 0, 100, true)},
+                          {"max_time_gap_s", Ns(gu.max_time_gap_ns, 0, 1e6, true)},
+                          {"min_points", Z(gu.min_points, 0, 10'000'000)}})}});
+  if (pp.max_range_m <= pp.min_range_m) c.fail("preprocess.max_range_m", "must be > preprocess.min_range_m");
+  if (li.min_neighbours > li.neighbours) c.fail("lidar.min_neighbours", "must be <= lidar.neighbours");
+  return cfg;
+}
+
+EstimatorConfig loadEstimatorConfig(const std::filesystem::path& file) {
+  std::ifstream f(file);
+  if (!f) throw std::runtime_error(file.string() + ": cannot open config file");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return parseEstimatorConfig(ss.str(), file.string());
+}
+
+}  // namespace liwo::tools
