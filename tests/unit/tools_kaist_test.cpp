@@ -49,6 +49,13 @@ TEST(KaistEncoder, ErrorsNameFileAndLine) {
   EXPECT_NE(errorOf([] { parseEncoder("5,2,3\n\n4,3,4\n", "enc.csv"); }).find("enc.csv:3: stamp 4 is before"),
             std::string::npos);
   EXPECT_EQ(parseEncoder("5,2,3\n5,3,4\n", "enc.csv").size(), 2u);  // repeated stamps are allowed
+  EXPECT_NE(errorOf([] { parseEncoder("-5,2,3\n", "enc.csv"); }).find("enc.csv:1: negative stamp"),
+            std::string::npos);
+  // Garbage counts at the int64 limits give (absurd) finite speeds, not an overflow.
+  const auto extreme = wheelSpeeds(parseEncoder("0,-9223372036854775807,0\n10,9223372036854775807,0\n", "e.csv"),
+                                   {4096, 0.6, 0.6, 1.5});
+  ASSERT_EQ(extreme.size(), 1u);
+  EXPECT_TRUE(std::isfinite(extreme[0].left_mps));
   EXPECT_EQ(wheelSpeeds(parseEncoder("5,2,3\n5,3,4\n", "enc.csv"), {4096, 0.6, 0.6, 1.5}).size(), 0u);
   EXPECT_NE(errorOf([] {
               parseEncoderCalibration("Encoder resolution: 4096\n", "p.txt");
@@ -163,6 +170,7 @@ TEST(KaistVelodyne, BadFilesAreErrors) {
   EXPECT_NE(errorOf([&] { parseVelodyneBin(three_floats, "x.bin", 0); }).find("x.bin: size 12"),
             std::string::npos);
   EXPECT_TRUE(parseVelodyneBin("", "empty.bin", 5).points.empty());
+  EXPECT_NE(errorOf([] { parseVelodyneBin("", "neg.bin", -1); }).find("negative stamp"), std::string::npos);
   float nan_point[8] = {NAN, 0, 0, 0, 1, 2, 3, 4};
   const Sweep s = parseVelodyneBin(std::string_view(reinterpret_cast<const char*>(nan_point), sizeof nan_point),
                                    "n.bin", 1'000'000'000);

@@ -25,6 +25,13 @@ int64_t intField(const std::string& name, const Line& line, std::size_t k) {
   return v;
 }
 
+// A stamp in ns: non-negative, so that differences of ordered stamps cannot overflow.
+int64_t stampField(const std::string& name, const Line& line) {
+  const int64_t t = intField(name, line, 0);
+  if (t < 0) throw ParseError(name, line.number, fmt::format("negative stamp {}", t));
+  return t;
+}
+
 void requireFields(const std::string& name, const Line& line, std::size_t n, std::string_view what) {
   if (line.fields.size() != n)
     throw ParseError(name, line.number,
@@ -62,7 +69,7 @@ std::vector<EncoderSample> parseEncoder(std::string_view text, const std::string
   std::vector<EncoderSample> out;
   text::forEachDataLine(text, [&](const Line& line) {
     requireFields(name, line, 3, "stamp_ns,left_count,right_count");
-    EncoderSample s{intField(name, line, 0), intField(name, line, 1), intField(name, line, 2)};
+    EncoderSample s{stampField(name, line), intField(name, line, 1), intField(name, line, 2)};
     requireNotBefore(name, line, s.t_ns, out.empty() ? 0 : out.back().t_ns, !out.empty());
     out.push_back(s);
   });
@@ -125,8 +132,11 @@ std::vector<WheelSample> wheelSpeeds(const std::vector<EncoderSample>& enc, cons
     const double dt_s = static_cast<double>(dt_ns) * 1e-9;
     WheelSample w;
     w.t_ns = enc[i - 1].t_ns + dt_ns / 2;
-    w.left_mps = static_cast<double>(enc[i].left_count - enc[i - 1].left_count) * left_m_per_count / dt_s;
-    w.right_mps = static_cast<double>(enc[i].right_count - enc[i - 1].right_count) * right_m_per_count / dt_s;
+    // Differences in double: garbage counts near the int64 limits must not overflow.
+    const double d_left = static_cast<double>(enc[i].left_count) - static_cast<double>(enc[i - 1].left_count);
+    const double d_right = static_cast<double>(enc[i].right_count) - static_cast<double>(enc[i - 1].right_count);
+    w.left_mps = d_left * left_m_per_count / dt_s;
+    w.right_mps = d_right * right_m_per_count / dt_s;
     out.push_back(w);
   }
   return out;
@@ -142,7 +152,7 @@ std::vector<XsensSample> parseXsensImu(std::string_view text, const std::string&
                                    "quaternion, euler), got {}",
                                    n));
     XsensSample s;
-    s.t_ns = intField(name, line, 0);
+    s.t_ns = stampField(name, line);
     requireNotBefore(name, line, s.t_ns, out.empty() ? 0 : out.back().t_ns, !out.empty());
     double v[16];
     text::parseDoubles(name, line, 1, n - 1, v);
@@ -183,7 +193,7 @@ std::vector<StampEntry> parseDataStamp(std::string_view text, const std::string&
   std::vector<StampEntry> out;
   text::forEachDataLine(text, [&](const Line& line) {
     requireFields(name, line, 2, "stamp_ns,sensor_name");
-    StampEntry e{intField(name, line, 0), std::string(line.fields[1])};
+    StampEntry e{stampField(name, line), std::string(line.fields[1])};
     if (e.sensor.empty()) throw ParseError(name, line.number, "empty sensor name");
     requireNotBefore(name, line, e.t_ns, out.empty() ? 0 : out.back().t_ns, !out.empty());
     out.push_back(std::move(e));
@@ -232,7 +242,7 @@ std::vector<GlobalPose> parseGlobalPose(std::string_view text, const std::string
   text::forEachDataLine(text, [&](const Line& line) {
     requireFields(name, line, 13, "stamp_ns and a 3x4 matrix, row-major");
     GlobalPose g;
-    g.t_ns = intField(name, line, 0);
+    g.t_ns = stampField(name, line);
     requireNotBefore(name, line, g.t_ns, out.empty() ? 0 : out.back().t_ns, !out.empty());
     double v[12];
     text::parseDoubles(name, line, 1, 12, v);
@@ -258,6 +268,7 @@ Sweep parseVelodyneBin(std::string_view bytes, const std::string& name, int64_t 
                                  "starts at byte {}",
                                  bytes.size(), bytes.size() / kPointBytes * kPointBytes));
   if (opt.period_ns <= 0) throw ParseError(name, 0, "sweep period must be positive");
+  if (stamp_ns < 0) throw ParseError(name, 0, "negative stamp");
   Sweep sweep;
   sweep.t_end_ns = stamp_ns;
   sweep.t_begin_ns = stamp_ns - opt.period_ns;

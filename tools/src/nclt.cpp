@@ -19,7 +19,7 @@ constexpr uint16_t kMagic = 0xAD9C;
 
 int64_t utimeField(const std::string& name, const Line& line) {
   int64_t v = 0;
-  if (line.fields.empty() || !text::parseInt64(line.fields[0], v) || v < 0)
+  if (line.fields.empty() || !text::parseInt64(line.fields[0], v) || v < 0 || v > INT64_MAX / 1000)
     throw ParseError(name, line.number,
                      fmt::format("column 1: not a utime (integer microseconds): '{}'",
                                  line.fields.empty() ? "" : std::string(line.fields[0].substr(0, 40))));
