@@ -1,5 +1,10 @@
 #include "liwo/core/consistency_factor.hpp"
 
+#include <ceres/covariance.h>
+
+#include <utility>
+#include <vector>
+
 #include "liwo/core/noise.hpp"
 #include "liwo/core/so3.hpp"
 
@@ -13,6 +18,43 @@ Matrix15d consistencyCovariance(double sigma_p_m, double sigma_q_rad, double sig
       Eigen::Vector3d::Constant(sigma_ba_mps2 * sigma_ba_mps2),
       Eigen::Vector3d::Constant(sigma_bg_radps * sigma_bg_radps);
   return d.asDiagonal();
+}
+
+std::optional<Matrix15d> stateMarginalCovariance(ceres::Problem& problem, const StateBlocks& x,
+                                                 const Matrix15d& fallback) {
+  const double* blocks[5] = {x.p, x.q, x.v, x.ba, x.bg};
+  std::vector<const double*> present;
+  std::vector<int> offset;  // row of each present block in the 15-vector
+  for (int k = 0; k < 5; ++k) {
+    double* b = const_cast<double*>(blocks[k]);
+    if (problem.HasParameterBlock(b) && !problem.IsParameterBlockConstant(b)) {
+      present.push_back(blocks[k]);
+      offset.push_back(3 * k);
+    }
+  }
+  Matrix15d out = Matrix15d::Zero();
+  for (int k = 0; k < 5; ++k) out.block<3, 3>(3 * k, 3 * k) = fallback.block<3, 3>(3 * k, 3 * k);
+  if (present.empty()) return out;
+
+  ceres::Covariance::Options opt;
+  opt.algorithm_type = ceres::DENSE_SVD;  // tiny: at most 15 tangent dimensions requested
+  opt.null_space_rank = 0;                // rank deficient -> Compute fails -> nullopt, never a zero variance
+  ceres::Covariance cov(opt);
+  std::vector<std::pair<const double*, const double*>> pairs;
+  for (size_t i = 0; i < present.size(); ++i) {
+    for (size_t j = i; j < present.size(); ++j) pairs.emplace_back(present[i], present[j]);
+  }
+  if (!cov.Compute(pairs, &problem)) return std::nullopt;
+  const int n = 3 * static_cast<int>(present.size());
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> C(n, n);
+  if (!cov.GetCovarianceMatrixInTangentSpace(present, C.data())) return std::nullopt;
+  if (!C.allFinite()) return std::nullopt;
+  for (size_t i = 0; i < present.size(); ++i) {
+    for (size_t j = 0; j < present.size(); ++j) {
+      out.block<3, 3>(offset[i], offset[j]) = C.block<3, 3>(3 * static_cast<int>(i), 3 * static_cast<int>(j));
+    }
+  }
+  return out;
 }
 
 ConsistencyFactor::ConsistencyFactor(const NavState& prev_end, const Matrix15d& covariance)

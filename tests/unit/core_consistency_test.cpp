@@ -78,5 +78,33 @@ TEST(ConsistencyFactor, AloneItPullsTheBeginStateBackToThePreviousEnd) {
   EXPECT_LT(so3::logQ(prev.q.conjugate() * out.q).norm(), 1e-8);
 }
 
+TEST(StateMarginalCovariance, RecoversThePriorAndFillsAbsentBlocks) {
+  const NavState prev = someState();
+  Matrix15d prior = consistencyCovariance(0.1, 0.02, 0.3, 0.05, 0.002);
+  prior(0, 4) = prior(4, 0) = 0.0005;
+  StateBlocks b = StateBlocks::fromState(prev);
+  ceres::Problem problem;
+  problem.AddResidualBlock(new ConsistencyFactor(prev, prior), nullptr, b.p, b.q, b.v, b.ba, b.bg);
+  problem.SetManifold(b.q, new RightQuaternionManifold);
+  const Matrix15d fallback = consistencyCovariance(9, 9, 9, 9, 9);
+  const std::optional<Matrix15d> m = stateMarginalCovariance(problem, b, fallback);
+  ASSERT_TRUE(m.has_value());
+  EXPECT_LT((*m - prior).cwiseAbs().maxCoeff(), 1e-9) << *m;
+
+  // Only the pose in the problem: v, ba, bg come from the fallback.
+  StateBlocks c = StateBlocks::fromState(prev);
+  ceres::Problem pose_only;
+  pose_only.AddResidualBlock(new ConsistencyFactor(prev, prior), nullptr, c.p, c.q, c.v, c.ba, c.bg);
+  pose_only.SetManifold(c.q, new RightQuaternionManifold);
+  pose_only.SetParameterBlockConstant(c.v);
+  pose_only.SetParameterBlockConstant(c.ba);
+  pose_only.SetParameterBlockConstant(c.bg);
+  const std::optional<Matrix15d> n = stateMarginalCovariance(pose_only, c, fallback);
+  ASSERT_TRUE(n.has_value());
+  EXPECT_NEAR((*n)(6, 6), 81.0, 1e-12);
+  EXPECT_NEAR((*n)(0, 0), prior(0, 0), 1e-9);
+  EXPECT_EQ((*n)(0, 6), 0.0);
+}
+
 }  // namespace
 }  // namespace liwo

@@ -5,9 +5,11 @@
 // S = sqrtInformation(P), P the 15x15 prior covariance in the order [p, theta, v, ba, bg] (ideally the marginal
 // covariance of the previous solution; otherwise consistencyCovariance()). The paper writes 2[q^-1 q]_xyz; Log is
 // equal to first order and exact for large angles. Parameter blocks: p_b[3], q_b[4], v_b[3], ba_b[3], bg_b[3].
+#include <ceres/problem.h>
 #include <ceres/sized_cost_function.h>
 
 #include <Eigen/Core>
+#include <optional>
 
 #include "liwo/core/manifold.hpp"
 #include "liwo/core/types.hpp"
@@ -20,6 +22,12 @@ using Vector15d = Eigen::Matrix<double, 15, 1>;
 // Diagonal prior covariance from per-block sigmas (m, rad, m/s, m/s^2, rad/s).
 Matrix15d consistencyCovariance(double sigma_p_m, double sigma_q_rad, double sigma_v_mps, double sigma_ba_mps2,
                                 double sigma_bg_radps);
+
+// Marginal covariance [p, theta, v, ba, bg] of one state after a solve (the consistency prior of the next sweep).
+// Blocks absent from the problem (or constant) take their rows from `fallback`; nullopt if the problem is rank
+// deficient in the present blocks. Evaluates the whole problem's Jacobian once (dense SVD of the state blocks).
+std::optional<Matrix15d> stateMarginalCovariance(ceres::Problem& problem, const StateBlocks& x,
+                                                 const Matrix15d& fallback);
 
 class ConsistencyFactor final : public ceres::SizedCostFunction<15, 3, 4, 3, 3, 3> {
  public:
