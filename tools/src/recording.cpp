@@ -113,13 +113,18 @@ struct Node {
   }
 };
 
+// Doubles as their shortest round-trip text ("0.2", not "0.20000000000000001").
+std::string num(double v) {
+  return fmt::format("{}", v);
+}
+
 void emitTransform(YAML::Emitter& out, const char* key, const Eigen::Isometry3d& T) {
   const Eigen::Quaterniond q(T.rotation());
   out << YAML::Key << key << YAML::Value << YAML::BeginMap;
-  out << YAML::Key << "translation" << YAML::Value << YAML::Flow << YAML::BeginSeq << T.translation().x()
-      << T.translation().y() << T.translation().z() << YAML::EndSeq;
-  out << YAML::Key << "rotation_xyzw" << YAML::Value << YAML::Flow << YAML::BeginSeq << q.x() << q.y() << q.z()
-      << q.w() << YAML::EndSeq;
+  out << YAML::Key << "translation" << YAML::Value << YAML::Flow << YAML::BeginSeq << num(T.translation().x())
+      << num(T.translation().y()) << num(T.translation().z()) << YAML::EndSeq;
+  out << YAML::Key << "rotation_xyzw" << YAML::Value << YAML::Flow << YAML::BeginSeq << num(q.x()) << num(q.y())
+      << num(q.z()) << num(q.w()) << YAML::EndSeq;
   out << YAML::EndMap;
 }
 
@@ -216,7 +221,6 @@ RecordingManifest loadManifest(const std::filesystem::path& path_in) {
 
 void saveManifest(const std::filesystem::path& path, const RecordingManifest& m) {
   YAML::Emitter out;
-  out.SetDoublePrecision(17);
   out << YAML::BeginMap;
   out << YAML::Key << "format" << YAML::Value << "liwo-recording";
   out << YAML::Key << "version" << YAML::Value << m.version;
@@ -232,18 +236,18 @@ void saveManifest(const std::filesystem::path& path, const RecordingManifest& m)
   out << YAML::Key << "return_mode" << YAML::Value << m.lidar.return_mode;
   out << YAML::Key << "port" << YAML::Value << m.lidar.port;
   out << YAML::Key << "position_port" << YAML::Value << m.lidar.position_port;
-  out << YAML::Key << "rpm" << YAML::Value << m.lidar.rpm;
+  out << YAML::Key << "rpm" << YAML::Value << num(m.lidar.rpm);
   emitTransform(out, "T_imu_lidar", m.lidar.T_imu_lidar);
   out << YAML::Key << "time_offset_ns" << YAML::Value << m.lidar.time_offset_ns;
   out << YAML::EndMap;
 
   out << YAML::Key << "imu" << YAML::Value << YAML::BeginMap;
   out << YAML::Key << "port" << YAML::Value << m.imu.port;
-  out << YAML::Key << "rate_hz" << YAML::Value << m.imu.rate_hz;
-  out << YAML::Key << "gyro_noise_density" << YAML::Value << m.imu.gyro_noise_density;
-  out << YAML::Key << "acc_noise_density" << YAML::Value << m.imu.acc_noise_density;
-  out << YAML::Key << "gyro_bias_random_walk" << YAML::Value << m.imu.gyro_bias_random_walk;
-  out << YAML::Key << "acc_bias_random_walk" << YAML::Value << m.imu.acc_bias_random_walk;
+  out << YAML::Key << "rate_hz" << YAML::Value << num(m.imu.rate_hz);
+  out << YAML::Key << "gyro_noise_density" << YAML::Value << num(m.imu.gyro_noise_density);
+  out << YAML::Key << "acc_noise_density" << YAML::Value << num(m.imu.acc_noise_density);
+  out << YAML::Key << "gyro_bias_random_walk" << YAML::Value << num(m.imu.gyro_bias_random_walk);
+  out << YAML::Key << "acc_bias_random_walk" << YAML::Value << num(m.imu.acc_bias_random_walk);
   out << YAML::Key << "time_offset_ns" << YAML::Value << m.imu.time_offset_ns;
   out << YAML::EndMap;
 
@@ -260,17 +264,17 @@ void saveManifest(const std::filesystem::path& path, const RecordingManifest& m)
   out << YAML::Key << "checksum_kind" << YAML::Value << m.wheel.checksum_kind;
   out << YAML::Key << "kind" << YAML::Value << m.wheel.kind;
   out << YAML::Key << "ticks_per_rev" << YAML::Value << m.wheel.ticks_per_rev;
-  out << YAML::Key << "rate_hz" << YAML::Value << m.wheel.rate_hz;
-  out << YAML::Key << "diameter_left_m" << YAML::Value << m.wheel.diameter_left_m;
-  out << YAML::Key << "diameter_right_m" << YAML::Value << m.wheel.diameter_right_m;
-  out << YAML::Key << "track_width_m" << YAML::Value << m.wheel.track_width_m;
+  out << YAML::Key << "rate_hz" << YAML::Value << num(m.wheel.rate_hz);
+  out << YAML::Key << "diameter_left_m" << YAML::Value << num(m.wheel.diameter_left_m);
+  out << YAML::Key << "diameter_right_m" << YAML::Value << num(m.wheel.diameter_right_m);
+  out << YAML::Key << "track_width_m" << YAML::Value << num(m.wheel.track_width_m);
   emitTransform(out, "T_imu_wheel", m.wheel.T_imu_wheel);
   out << YAML::Key << "time_offset_ns" << YAML::Value << m.wheel.time_offset_ns;
   out << YAML::EndMap;
   out << YAML::EndMap;  // sensors
 
-  out << YAML::Key << "gravity_mps2" << YAML::Value << YAML::Flow << YAML::BeginSeq << m.gravity_mps2.x()
-      << m.gravity_mps2.y() << m.gravity_mps2.z() << YAML::EndSeq;
+  out << YAML::Key << "gravity_mps2" << YAML::Value << YAML::Flow << YAML::BeginSeq << num(m.gravity_mps2.x())
+      << num(m.gravity_mps2.y()) << num(m.gravity_mps2.z()) << YAML::EndSeq;
   if (!m.ground_truth.empty()) {
     out << YAML::Key << "ground_truth" << YAML::Value << YAML::BeginMap;
     out << YAML::Key << "file" << YAML::Value << m.ground_truth;
