@@ -6,6 +6,7 @@
 
 #include "liwo/tools/json.hpp"
 #include "liwo/tools/metrics.hpp"
+#include "test_data.hpp"
 
 namespace liwo {
 namespace {
@@ -80,7 +81,7 @@ TEST(Evaluate, ReportOfAScaledEstimate) {
   opt.align = eval::AlignMode::kNone;
   const eval::EvalReport r = eval::evaluate(gt, est, opt);
   EXPECT_EQ(r.pairs.gt.size(), 600u);
-  EXPECT_EQ(r.pairs.unmatched, 1u);  // the last estimate pose is after the GT
+  EXPECT_EQ(r.pairs.unmatched, 1u);             // the last estimate pose is after the GT
   EXPECT_NEAR(r.gt_length_m, 599 * 0.5, 0.01);  // 0.5 m per GT step over the matched 59.9 s
   EXPECT_EQ(r.segment_lengths_m, (std::vector<double>{10, 20, 30, 40, 50, 60, 70, 80}));
   // 3 %, plus the overshoot of segment ends to the next pose (< 0.5 m per segment; KITTI does the same).
@@ -112,6 +113,32 @@ TEST(Evaluate, DisjointTimesAreAnError) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("only 0 of 601"), std::string::npos) << e.what();
   }
+}
+
+TEST(Evaluate, RealComma2k19GroundTruthUnderAKnownSim3) {
+  LIWO_REQUIRE_SHARED_DATA(path, "comma2k19_rav4/ground_truth_enu.tum");
+  const eval::Trajectory gt = eval::readTum(path);
+  eval::Alignment warp;  // what a monocular or mis-scaled estimator in its own frame might report
+  warp.R = Eigen::AngleAxisd(1.1, Eigen::Vector3d(0.1, -0.2, 1.0).normalized()).toRotationMatrix();
+  warp.t = Eigen::Vector3d(-30, 12, 4);
+  warp.scale = 0.8;
+  eval::Trajectory est;
+  for (std::size_t i = 0; i < gt.size(); i += 2) est.push_back(gt[i]);  // 10 Hz of the 20 Hz poses
+  est = eval::transformed(est, warp);
+  eval::EvalOptions opt;
+  opt.align = eval::AlignMode::kSim3;
+  const eval::EvalReport r = eval::evaluate(gt, est, opt);
+  EXPECT_EQ(r.pairs.unmatched, 0u);
+  EXPECT_NEAR(r.ate.alignment.scale, 1.25, 1e-9);
+  EXPECT_LT(r.ate.trans_m.rmse, 1e-6);
+  EXPECT_LT(r.ate.rot_deg.max, 1e-6);
+  EXPECT_LT(r.drift.trans_pct, 1e-6);
+  EXPECT_EQ(r.segment_lengths_m, (std::vector<double>{100, 200, 300, 400, 500}));  // ~1 km: KITTI lengths that fit
+  opt.align = eval::AlignMode::kSE3;
+  // 0.8 scale = 20 % short, times (actual segment length / L): segments end at the next pose, <= 1.7 m further.
+  const double se3_drift = eval::evaluate(gt, est, opt).drift.trans_pct;
+  EXPECT_GE(se3_drift, 20.0 * 0.999);
+  EXPECT_LT(se3_drift, 20.0 * (1.0 + 1.7 / 100.0));
 }
 
 }  // namespace
