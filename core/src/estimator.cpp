@@ -7,9 +7,12 @@
 #include <cmath>
 
 #include "liwo/core/consistency_factor.hpp"
+#include "liwo/core/inertial_terms.hpp"
 #include "liwo/core/interpolation.hpp"
 #include "liwo/core/manifold.hpp"
 #include "liwo/core/point_to_plane.hpp"
+#include "liwo/core/prediction.hpp"
+#include "liwo/core/preintegration.hpp"
 #include "liwo/core/preprocessing.hpp"
 #include "liwo/core/so3.hpp"
 
@@ -156,8 +159,8 @@ std::string_view rejectReasonName(SweepRejectReason r) {
       return "non-monotonic sweep time";
     case SweepRejectReason::kSolverFailure:
       return "solver failure";
-    case SweepRejectReason::kModeUnavailable:
-      return "mode unavailable";
+    case SweepRejectReason::kWaitingForInit:
+      return "waiting for static initialisation";
   }
   return "unknown";
 }
@@ -173,6 +176,7 @@ void Estimator::addImu(const ImuSample& s) {
     return;
   }
   imu_.push_back(s);
+  if (usesImu(cfg_.mode) && !initialised_) static_init_.addImu(s);
   // Bounded memory while no sweep consumes them (lidar mode, or LiDAR silent): keep about the last 10 s at 1 kHz.
   while (imu_.size() > 10000) imu_.pop_front();
 }
@@ -184,6 +188,7 @@ void Estimator::addWheel(const WheelSample& s) {
     return;
   }
   wheel_.push_back(s);
+  if (usesImu(cfg_.mode) && !initialised_) static_init_.addWheel(s);
   while (wheel_.size() > 10000) wheel_.pop_front();
 }
 
@@ -208,8 +213,8 @@ SweepResult Estimator::reject(SweepResult r, SweepRejectReason reason) {
     case SweepRejectReason::kSolverFailure:
       ++counters_.solver_failures;
       break;
-    case SweepRejectReason::kModeUnavailable:
-      ++counters_.rejected_mode_unavailable;
+    case SweepRejectReason::kWaitingForInit:
+      ++counters_.rejected_waiting_for_init;
       break;
     case SweepRejectReason::kNone:
       break;
@@ -229,12 +234,15 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
 
   // --- input guards ---
   if (sweep.points.empty()) return reject(res, SweepRejectReason::kEmptySweep);
-  const int64_t span_ns = sweep.t_end_ns - sweep.t_begin_ns;
+  int64_t span_ns = sweep.t_end_ns - sweep.t_begin_ns;
   if (span_ns <= 0 || span_ns > cfg_.guard.max_sweep_duration_ns)
     return reject(res, SweepRejectReason::kBadInterval);
   if (initialised_ && sweep.t_end_ns <= last_end_.t_ns) return reject(res, SweepRejectReason::kNonMonotonic);
-  // The inertial factors are wired in by the IMU side of core; until then only lidar mode can run.
-  if (usesImu(cfg_.mode)) return reject(res, SweepRejectReason::kModeUnavailable);
+  const bool inertial = usesImu(cfg_.mode);
+  if (inertial && !initialised_ && static_init_.status() != StaticInitStatus::kDone)
+    return reject(res, SweepRejectReason::kWaitingForInit);
+  // With an IMU the sweep's state interval starts at the previous end (the preintegration window, Sec. IV-A.2).
+  const int64_t t_b_ns = inertial && initialised_ ? last_end_.t_ns : sweep.t_begin_ns;
 
   // --- pre-processing (Sec. IV-A.1) ---
   PreprocessCounts pc;
@@ -252,10 +260,9 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
       gridSubsample(down, cfg_.preprocess.keypoint_voxel_m, cfg_.preprocess.max_keypoints);
   rep.keypoints = keys.size();
   const Eigen::Isometry3d& T_il = cfg_.extrinsics.T_imu_lidar;
+  span_ns = sweep.t_end_ns - t_b_ns;
   const double inv_span = 1.0 / static_cast<double>(span_ns);
-  const auto alphaOf = [&](int64_t t) {
-    return std::clamp(static_cast<double>(t - sweep.t_begin_ns) * inv_span, 0.0, 1.0);
-  };
+  const auto alphaOf = [&](int64_t t) { return std::clamp(static_cast<double>(t - t_b_ns) * inv_span, 0.0, 1.0); };
   std::vector<Keypoint> kps;
   kps.reserve(keys.size());
   for (const Point& p : keys) kps.push_back({T_il * p.xyz(), alphaOf(p.t_ns)});
@@ -279,10 +286,17 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   // --- first sweep: the world frame is the LiDAR frame at the start (Sec. III-A) ---
   if (!initialised_) {
     NavState x;
+    if (inertial) {  // gravity-aligned world at the IMU, from the standstill (yaw 0)
+      const StaticInitResult& si = *static_init_.result();
+      x = si.state;
+      gravity_w_ = si.gravity_w;
+      cfg_.inertial.gravity_w = si.gravity_w;
+    } else {
+      const Eigen::Isometry3d T_w_imu = T_il.inverse();
+      x.p = T_w_imu.translation();
+      x.q = Eigen::Quaterniond(T_w_imu.linear()).normalized();
+    }
     x.t_ns = sweep.t_end_ns;
-    const Eigen::Isometry3d T_w_imu = T_il.inverse();
-    x.p = T_w_imu.translation();
-    x.q = Eigen::Quaterniond(T_w_imu.linear()).normalized();
     res.state.begin = x;
     res.state.begin.t_ns = sweep.t_begin_ns;
     res.state.end = x;
@@ -306,14 +320,28 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     ++counters_.time_jumps;
     have_prev_end_ = false;  // the last motion says nothing about motion after a long gap
   }
+  // lio / liwo: preintegrate [last end, sweep end] and predict with eqs. 7-8.
+  std::optional<Preintegration> preint;
+  if (inertial) {
+    const std::vector<ImuSample> imu(imu_.begin(), imu_.end());
+    const std::vector<WheelSample> wheel(wheel_.begin(), wheel_.end());
+    preint.emplace(imu, wheel, last_end_.t_ns, sweep.t_end_ns, last_end_.ba, last_end_.bg,
+                   cfg_.extrinsics.T_imu_wheel, cfg_.preintegration);
+    if (!preint->stats().valid || preint->stats().imu_steps == 0) {
+      preint.reset();
+      ++counters_.sweeps_without_imu;
+    }
+  }
   SweepState pred;
   pred.begin = last_end_;
-  pred.begin.t_ns = sweep.t_begin_ns;
+  pred.begin.t_ns = t_b_ns;
   pred.end = last_end_;
   pred.end.t_ns = sweep.t_end_ns;
   Eigen::Vector3d cv_dp = Eigen::Vector3d::Zero();  // predicted begin->end motion, in the begin frame
   Eigen::Quaterniond cv_dq = Eigen::Quaterniond::Identity();
-  if (have_prev_end_ && last_end_.t_ns > prev_end_.t_ns) {
+  if (preint) {
+    pred = predictSweep(last_end_, *preint, gravity_w_, usesWheel(cfg_.mode));
+  } else if (have_prev_end_ && last_end_.t_ns > prev_end_.t_ns) {
     const Eigen::Isometry3d T_rel = poseOf(prev_end_).inverse() * poseOf(last_end_);
     const double dt_prev = static_cast<double>(last_end_.t_ns - prev_end_.t_ns);
     const auto scaled = [&](double k) {  // T_rel^k on SE(3), approximated by scaling translation and angle
@@ -335,7 +363,6 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
 
   // --- BA over (x_b, x_e) with re-association (Sec. IV-C.2) ---
   StateBlocks b = StateBlocks::fromState(pred.begin), e = StateBlocks::fromState(pred.end);
-  RightQuaternionManifold q_manifold;
   const Matrix15d cons_cov = consistencyCovariance(cfg_.lidar_mode.consistency_sigma_p_m,
                                                    cfg_.lidar_mode.consistency_sigma_q_rad, 1.0, 1.0, 1.0);
   const LidarResidualConfig& lc = cfg_.lidar;
@@ -369,25 +396,33 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     rep.outer_iterations = outer + 1;
 
     const int64_t ts = now();
-    ceres::Problem::Options po;
-    po.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    problem = std::make_unique<ceres::Problem>(po);
+    problem = std::make_unique<ceres::Problem>();
     problem->AddParameterBlock(b.p, 3);
-    problem->AddParameterBlock(b.q, 4, &q_manifold);
+    problem->AddParameterBlock(b.q, 4, new RightQuaternionManifold);
     problem->AddParameterBlock(e.p, 3);
-    problem->AddParameterBlock(e.q, 4, &q_manifold);
+    problem->AddParameterBlock(e.q, 4, new RightQuaternionManifold);
     for (const Association& a : assoc) {
       const double s = a.weight * inv_sigma_l;
       problem->AddResidualBlock(new PointToPlaneFactor(kps[a.keypoint].y, kps[a.keypoint].alpha, a.normal, a.d, s),
                                 new ceres::HuberLoss(lc.huber_m * s), b.p, b.q, e.p, e.q);
     }
-    problem->AddResidualBlock(new ConsistencyFactor(last_end_, cons_cov), nullptr, b.p, b.q, b.v, b.ba, b.bg);
-    problem->SetParameterBlockConstant(b.v);
-    problem->SetParameterBlockConstant(b.ba);
-    problem->SetParameterBlockConstant(b.bg);
-    problem->AddResidualBlock(
-        new MotionPriorFactor(cv_dp, cv_dq, cfg_.lidar_mode.cv_sigma_p_m, cfg_.lidar_mode.cv_sigma_q_rad), nullptr,
-        b.p, b.q, e.p, e.q);
+    if (inertial) {  // consistency + IMU-odometer (+ wheel) residuals over the full states (eqs. 11-13)
+      const std::vector<WheelSample> wheel(wheel_.begin(), wheel_.end());
+      addInertialWheelResiduals(*problem, b, e, last_end_, preint ? &*preint : nullptr, wheelAt(wheel, b.t_ns),
+                                wheelAt(wheel, e.t_ns), cfg_.mode, cfg_.inertial);
+      if (!preint) {  // nothing constrains the end velocity and biases: hold them
+        for (double* blk : {e.v, e.ba, e.bg})
+          if (problem->HasParameterBlock(blk)) problem->SetParameterBlockConstant(blk);
+      }
+    } else {
+      problem->AddResidualBlock(new ConsistencyFactor(last_end_, cons_cov), nullptr, b.p, b.q, b.v, b.ba, b.bg);
+      problem->SetParameterBlockConstant(b.v);
+      problem->SetParameterBlockConstant(b.ba);
+      problem->SetParameterBlockConstant(b.bg);
+      problem->AddResidualBlock(
+          new MotionPriorFactor(cv_dp, cv_dq, cfg_.lidar_mode.cv_sigma_p_m, cfg_.lidar_mode.cv_sigma_q_rad),
+          nullptr, b.p, b.q, e.p, e.q);
+    }
 
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
@@ -403,7 +438,8 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     rep.solve_ns += now() - ts;
     rep.solver_iterations += static_cast<int>(summary.iterations.size()) - 1;
     rep.final_cost = summary.final_cost;
-    if (!finiteBlocks(b) || !finiteBlocks(e)) return reject(res, SweepRejectReason::kSolverFailure);
+    if (!finiteBlocks(b) || !finiteBlocks(e) || !b.toState().v.allFinite() || !e.toState().v.allFinite())
+      return reject(res, SweepRejectReason::kSolverFailure);
     if (budget.hit) {
       rep.budget_exceeded = true;
       break;
@@ -419,16 +455,19 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   const int64_t tc = now();
   if (problem) {
     ceres::Problem::EvaluateOptions eo;
-    eo.parameter_blocks = {b.p, b.q, e.p, e.q};
+    eo.parameter_blocks = {b.p, b.q, e.p, e.q};  // end pose at tangent columns 6..11
+    for (double* blk : {b.v, b.ba, b.bg, e.v, e.ba, e.bg})
+      if (problem->HasParameterBlock(blk) && !problem->IsParameterBlockConstant(blk))
+        eo.parameter_blocks.push_back(blk);
     ceres::CRSMatrix J;
-    if (problem->Evaluate(eo, nullptr, nullptr, nullptr, &J) && J.num_cols == 12) {
-      Eigen::Matrix<double, 12, 12> H = Eigen::Matrix<double, 12, 12>::Zero();
+    if (problem->Evaluate(eo, nullptr, nullptr, nullptr, &J) && J.num_cols >= 12) {
+      Eigen::MatrixXd H = Eigen::MatrixXd::Zero(J.num_cols, J.num_cols);
       for (int r = 0; r < J.num_rows; ++r) {
         for (int i = J.rows[r]; i < J.rows[r + 1]; ++i)
           for (int k = J.rows[r]; k < J.rows[r + 1]; ++k) H(J.cols[i], J.cols[k]) += J.values[i] * J.values[k];
       }
-      const Eigen::Matrix<double, 12, 12> P = H.ldlt().solve(Eigen::Matrix<double, 12, 12>::Identity());
-      if (P.allFinite()) res.covariance_end = P.bottomRightCorner<6, 6>();
+      const Eigen::MatrixXd P = H.ldlt().solve(Eigen::MatrixXd::Identity(J.num_cols, J.num_cols));
+      if (P.allFinite()) res.covariance_end = P.block<6, 6>(6, 6);
     }
   }
   rep.solve_ns += now() - tc;
@@ -441,12 +480,16 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   // --- outputs, then deskew with the optimised states and update the map (Sec. IV-D) ---
   res.state.begin = b.toState();
   res.state.end = e.toState();
-  res.state.begin.v = res.state.end.v =
-      (res.state.end.p - last_end_.p) / (1e-9 * static_cast<double>(sweep.t_end_ns - last_end_.t_ns));
+  if (!inertial)
+    res.state.begin.v = res.state.end.v =
+        (res.state.end.p - last_end_.p) / (1e-9 * static_cast<double>(sweep.t_end_ns - last_end_.t_ns));
   addToMap(res.state);
   prev_end_ = last_end_;
   have_prev_end_ = true;
   last_end_ = res.state.end;
+  // IMU/wheel samples older than the new window start (with 1 s of margin for interpolation) are no longer needed.
+  while (imu_.size() > 2 && imu_[1].t_ns < last_end_.t_ns - 1'000'000'000) imu_.pop_front();
+  while (wheel_.size() > 2 && wheel_[1].t_ns < last_end_.t_ns - 1'000'000'000) wheel_.pop_front();
   const bool degraded =
       rep.residuals < lc.min_residuals || rep.degeneracy_min_eigenvalue < cfg_.solver.degenerate_min_eigenvalue;
   status_ = degraded ? EstimatorStatus::kDegraded : EstimatorStatus::kTracking;

@@ -52,7 +52,7 @@ double castRay(const Eigen::Vector3d& p, const Eigen::Vector3d& d) {
 
 // A 16-beam spinning sweep over [t0, t0 + 0.1 s], each point in the sensor frame of its own firing time; `rigid`
 // captures every point at the end pose instead (a motion-compensated sweep).
-Sweep makeSweep(uint64_t seq, double t0, bool rigid = false) {
+Sweep makeSweep(uint64_t seq, double t0, bool rigid = false, double rigid_pose_t = -1.0) {
   Sweep s;
   s.seq = seq;
   s.t_begin_ns = static_cast<int64_t>(std::llround(t0 * 1e9));
@@ -60,7 +60,7 @@ Sweep makeSweep(uint64_t seq, double t0, bool rigid = false) {
   const int n_az = 720;
   for (int i = 0; i < n_az; ++i) {
     const double frac = (i + 0.5) / n_az;
-    const double t = rigid ? t0 + 0.1 : t0 + 0.1 * frac;
+    const double t = rigid ? (rigid_pose_t >= 0 ? rigid_pose_t : t0 + 0.1) : t0 + 0.1 * frac;
     const Eigen::Isometry3d T = truthPose(t);
     const double az = 2 * M_PI * frac;
     for (int b = 0; b < 16; ++b) {
@@ -203,12 +203,42 @@ TEST(Estimator, InjectedClockTimesStagesAndEnforcesTheBudget) {
   EXPECT_FALSE(r2.report.budget_exceeded);
 }
 
-TEST(Estimator, InertialModesAreRefusedUntilWired) {
-  EstimatorConfig cfg;
-  cfg.mode = Mode::kLiwo;
-  Estimator est(cfg);
-  EXPECT_EQ(est.processSweep(makeSweep(0, 0.0)).reason, SweepRejectReason::kModeUnavailable);
-  EXPECT_EQ(est.counters().rejected_mode_unavailable, 1u);
+// A vehicle at rest: IMU at 200 Hz over [t0, t1) measuring only gravity (world z up), wheels at 100 Hz reading 0.
+void feedStandstill(Estimator& est, double t0, double t1) {
+  for (int k = 0; t0 + 0.005 * k < t1 - 1e-9; ++k) {
+    ImuSample s;
+    s.t_ns = static_cast<int64_t>(std::llround((t0 + 0.005 * k) * 1e9));
+    s.acc_mps2 = Eigen::Vector3d(0, 0, 9.80665);
+    est.addImu(s);
+    if (k % 2 == 0) est.addWheel({s.t_ns, 0.0, 0.0});
+  }
+}
+
+TEST(Estimator, InertialModesWaitForStaticInitialisation) {
+  for (const Mode m : {Mode::kLio, Mode::kLiwo}) {
+    EstimatorConfig cfg;
+    cfg.mode = m;
+    Estimator est(cfg);
+    // No IMU yet: the sweep cannot be placed in a gravity-aligned world.
+    EXPECT_EQ(est.processSweep(makeSweep(0, 0.0, true)).reason, SweepRejectReason::kWaitingForInit);
+    EXPECT_EQ(est.counters().rejected_waiting_for_init, 1u);
+    // Two seconds of standstill: initialised, the first sweep is accepted in the gravity-aligned world.
+    feedStandstill(est, -2.0, 0.1);
+    const SweepResult r = est.processSweep(makeSweep(1, 0.0, true, 0.0));
+    EXPECT_TRUE(r.accepted) << rejectReasonName(r.reason);
+    EXPECT_EQ(r.status, EstimatorStatus::kInitialising);
+    // Still at rest for ten more sweeps: IMU, wheels and LiDAR agree; the state must stay put and be tracked.
+    for (int k = 1; k <= 10; ++k) {
+      feedStandstill(est, 0.1 * k, 0.1 * k + 0.1);
+      const SweepResult rk = est.processSweep(makeSweep(static_cast<uint64_t>(k + 1), 0.1 * k, true, 0.0));
+      ASSERT_TRUE(rk.accepted) << modeName(m) << " sweep " << k << ": " << rejectReasonName(rk.reason);
+      EXPECT_EQ(rk.status, EstimatorStatus::kTracking);
+      EXPECT_LT(rk.state.end.p.norm(), 0.01) << modeName(m) << " sweep " << k;
+      EXPECT_LT(rk.state.end.v.norm(), 0.02) << modeName(m) << " sweep " << k;
+      EXPECT_LT(so3::log(rk.state.end.q.toRotationMatrix()).norm(), 0.002);
+    }
+    EXPECT_EQ(est.counters().sweeps_without_imu, 0u);
+  }
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 #include <string_view>
 
 #include "liwo/core/estimator_config.hpp"
+#include "liwo/core/static_init.hpp"
 #include "liwo/core/sweep_report.hpp"
 #include "liwo/core/types.hpp"
 #include "liwo/core/voxel_map.hpp"
@@ -24,12 +25,12 @@ enum class EstimatorStatus { kInitialising, kTracking, kDegraded };
 
 enum class SweepRejectReason {
   kNone,
-  kEmptySweep,      // no points at all
-  kTooFewPoints,    // fewer than guard.min_points valid points after preprocessing
-  kBadInterval,     // t_end <= t_begin, or longer than guard.max_sweep_duration_ns
-  kNonMonotonic,    // t_end not after the previous accepted sweep's t_end
-  kSolverFailure,   // the solver produced a non-finite state; the prediction was discarded too
-  kModeUnavailable  // the configured mode needs inputs the estimator cannot use (see processSweep)
+  kEmptySweep,     // no points at all
+  kTooFewPoints,   // fewer than guard.min_points valid points after preprocessing
+  kBadInterval,    // t_end <= t_begin, or longer than guard.max_sweep_duration_ns
+  kNonMonotonic,   // t_end not after the previous accepted sweep's t_end
+  kSolverFailure,  // the solver produced a non-finite state; the prediction was discarded too
+  kWaitingForInit  // lio/liwo: the static initialisation has not found a standstill yet
 };
 
 std::string_view statusName(EstimatorStatus s);
@@ -54,7 +55,8 @@ struct EstimatorCounters {
   uint64_t rejected_too_few_points = 0;
   uint64_t rejected_bad_interval = 0;
   uint64_t rejected_non_monotonic = 0;
-  uint64_t rejected_mode_unavailable = 0;
+  uint64_t rejected_waiting_for_init = 0;
+  uint64_t sweeps_without_imu = 0;  // lio/liwo sweeps whose window had no IMU data (LiDAR + consistency only)
   uint64_t solver_failures = 0;
   uint64_t time_jumps = 0;
   uint64_t budget_stops = 0;
@@ -73,7 +75,8 @@ class Estimator {
   Estimator(const Estimator&) = delete;
   Estimator& operator=(const Estimator&) = delete;
 
-  // Buffer inertial / wheel samples (kept in time order; older than the last sweep end are discarded).
+  // Buffer inertial / wheel samples (strictly increasing times; others are counted and dropped). In lio/liwo
+  // modes they also feed the static initialisation until it is done.
   void addImu(const ImuSample& s);
   void addWheel(const WheelSample& s);
 
@@ -88,7 +91,6 @@ class Estimator {
   const NavState& lastState() const { return last_end_; }
 
  private:
-  struct Impl;
   SweepResult reject(SweepResult r, SweepRejectReason reason);
   int64_t now() const { return now_ns_ ? now_ns_() : 0; }
 
@@ -101,6 +103,8 @@ class Estimator {
   NavState last_end_;
   NavState prev_end_;  // end state of the sweep before last (for the constant-velocity prediction)
   bool have_prev_end_ = false;
+  StaticInitializer static_init_;
+  Eigen::Vector3d gravity_w_{0.0, 0.0, -9.80665};
   std::deque<ImuSample> imu_;
   std::deque<WheelSample> wheel_;
 };

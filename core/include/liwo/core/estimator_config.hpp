@@ -3,8 +3,11 @@
 // (tools) maps keys one-to-one onto these fields.
 #include <cstdint>
 
+#include "liwo/core/inertial_terms.hpp"
 #include "liwo/core/mode.hpp"
+#include "liwo/core/preintegration.hpp"
 #include "liwo/core/preprocessing.hpp"
+#include "liwo/core/static_init.hpp"
 #include "liwo/core/types.hpp"
 #include "liwo/core/voxel_map.hpp"
 
@@ -54,6 +57,11 @@ struct EstimatorConfig {
   SolverConfig solver;
   LidarModeConfig lidar_mode;
   InputGuardConfig guard;
+  // lio / liwo modes: static initialisation, preintegration and the inertial/wheel residuals. The estimator sets
+  // inertial.gravity_w from the static initialisation and inertial.T_imu_wheel from extrinsics.
+  StaticInitConfig static_init;
+  PreintegrationConfig preintegration;
+  InertialTermsConfig inertial;
 };
 
 }  // namespace liwo
