@@ -1,5 +1,6 @@
 #include "liwo/drivers/velodyne_decoder.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstring>
@@ -8,6 +9,7 @@ namespace liwo::velodyne {
 namespace {
 
 constexpr int64_t kHourNs = 3'600'000'000'000;
+constexpr int64_t kMaxTimeNs = int64_t{1} << 62;
 constexpr int kBlockBytes = 100;
 constexpr int kTimestampOffset = 1200;
 constexpr int kReturnModeOffset = 1204;
@@ -63,6 +65,7 @@ void sinCosDeg(float deg, float& s, float& c) {
 }
 
 int64_t resolveTopOfHour(uint32_t timestamp_us, int64_t reference_ns) {
+  reference_ns = std::clamp<int64_t>(reference_ns, -kMaxTimeNs, kMaxTimeNs);
   const int64_t past_hour_ns = static_cast<int64_t>(timestamp_us % 3'600'000'000u) * 1000;
   int64_t hour_start = (reference_ns / kHourNs) * kHourNs;
   if (reference_ns < 0 && hour_start != reference_ns) hour_start -= kHourNs;  // floor for negative times
@@ -85,6 +88,8 @@ PacketDecoder::PacketDecoder(const DecoderConfig& config) : config_(config) {
 }
 
 int64_t PacketDecoder::absoluteTimeNs(uint32_t timestamp_us, int64_t host_t_ns, int64_t duration_ns) {
+  // Host times outside [0, 2^62] (year 2116) are garbage; clamping keeps all later time arithmetic in range.
+  host_t_ns = std::clamp<int64_t>(host_t_ns, 0, kMaxTimeNs);
   if (config_.time_source == TimeSource::HostReceive) return host_t_ns - duration_ns;
   int64_t t = 0;
   if (have_prev_) {

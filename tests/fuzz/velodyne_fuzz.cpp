@@ -45,7 +45,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   (void)liwo::nmea::parseRmc(std::string_view(reinterpret_cast<const char*>(data), size));
 
   std::vector<uint8_t> packet(kPacketBytes, 0);
-  std::memcpy(packet.data(), data, size < packet.size() ? size : packet.size());
+  if (size > 0) std::memcpy(packet.data(), data, size < packet.size() ? size : packet.size());
   const uint8_t selector = size > 0 ? data[0] : 0;
   packet[1204] = static_cast<uint8_t>(0x37 + selector % 3);
   const Model m = static_cast<Model>((selector / 3) % 3);
@@ -58,7 +58,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     }
   decodeAll(m, packet, host);
   std::vector<uint8_t> position(kPositionPacketBytes, 0);
-  std::memcpy(position.data(), data, size < position.size() ? size : position.size());
+  if (size > 0) std::memcpy(position.data(), data, size < position.size() ? size : position.size());
   (void)parsePositionPacket(position);
   return 0;
 }

@@ -1,5 +1,6 @@
 // Sweep assembler on synthetic packet streams: cuts at the configured azimuth, slices, packet loss and jumps,
-// pool behaviour, and no allocation per packet in steady state (counted by replacing global operator new).
+// pool behaviour, and no allocation per packet in steady state (counted by replacing global operator new, or
+// through the sanitizer allocator hooks in sanitizer builds).
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -15,7 +16,19 @@ namespace {
 std::atomic<uint64_t> g_allocations{0};
 }  // namespace
 
-// Every heap allocation of this test program passes here (malloc/free underneath, so sanitizers still match).
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+// Sanitizers own operator new; count through their allocator hooks instead.
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*)(const volatile void*, size_t),
+                                                         void (*)(const volatile void*));
+namespace {
+void countMalloc(const volatile void*, size_t) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+}
+void ignoreFree(const volatile void*) {}
+[[maybe_unused]] const int g_hooks_installed = __sanitizer_install_malloc_and_free_hooks(countMalloc, ignoreFree);
+}  // namespace
+#else
+// Every heap allocation of this test program passes here.
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 void* operator new(std::size_t n) {
@@ -29,6 +42,8 @@ void operator delete(void* p) noexcept {
 void operator delete(void* p, std::size_t) noexcept {
   std::free(p);
 }
+#pragma GCC diagnostic pop
+#endif
 
 namespace {
 

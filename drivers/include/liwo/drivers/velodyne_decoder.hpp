@@ -66,7 +66,8 @@ class PacketDecoder {
  public:
   explicit PacketDecoder(const DecoderConfig& config = {});
 
-  // Appends the packet's points (and infos when given). host_t_ns: receive time (ns, any epoch; 0 if unknown),
+  // Appends the packet's points (and infos when given). host_t_ns: receive time (ns since the Unix epoch, or of
+  // any clock with non-negative times; 0 if unknown; clamped to [0, 2^62]),
   // the time reference for SensorTopOfHour before the first packet, or the time itself for HostReceive.
   // Returns nullopt and counts the reason when the packet is rejected.
   std::optional<PacketSummary> decode(std::span<const uint8_t> packet, int64_t host_t_ns,
