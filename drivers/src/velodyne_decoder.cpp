@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <numbers>
 
 namespace liwo::velodyne {
 namespace {
@@ -30,7 +31,7 @@ struct TrigTable {
   std::array<float, kTableSteps + 1> cos_v{};
   TrigTable() {
     for (int i = 0; i <= kTableSteps; ++i) {
-      const double rad = i * (M_PI / 18000.0);
+      const double rad = i * (std::numbers::pi / 18000.0);
       sin_v[i] = static_cast<float>(std::sin(rad));
       cos_v[i] = static_cast<float>(std::cos(rad));
     }
@@ -78,7 +79,7 @@ int64_t resolveTopOfHour(uint32_t timestamp_us, int64_t reference_ns) {
 PacketDecoder::PacketDecoder(const DecoderConfig& config) : config_(config) {
   (void)trigTable();  // build the table now, not on the first packet
   for (int l = 0; l < lasersPerSequence(config.model); ++l) {
-    const double w = laserElevationDeg(config.model, l) * M_PI / 180.0;
+    const double w = laserElevationDeg(config.model, l) * std::numbers::pi / 180.0;
     cos_elevation_[l] = static_cast<float>(std::cos(w));
     sin_elevation_[l] = static_cast<float>(std::sin(w));
     azimuth_offset_deg_[l] = static_cast<float>(laserAzimuthOffsetDeg(config.model, l));
