@@ -129,6 +129,38 @@ TEST(SimRecorder, DecodedPointsLieOnTheScene) {
               2);
 }
 
+// Dual return: every firing is there twice; behind tree crowns the last return lies farther than the strongest.
+TEST(SimRecorder, DualReturnPacketsDecode) {
+  const fs::path dir = simulate("parking_lot", 4, 1.0, "dual", true);
+  const RecordingManifest m = loadManifest(dir);
+  ASSERT_EQ(m.lidar.return_mode, "dual");
+  pcap::PcapReader reader;
+  ASSERT_TRUE(reader.open((dir / m.lidar_imu_pcap).string())) << reader.error();
+  velodyne::PacketDecoder decoder(velodyne::DecoderConfig{});
+  std::vector<Point> points;
+  std::vector<velodyne::PointInfo> infos;
+  pcap::UdpDatagram dg;
+  int packets = 0;
+  while (reader.next(dg) == pcap::ReadStatus::Datagram) {
+    if (dg.dst_port != m.lidar.port) continue;
+    const auto summary = decoder.decode(dg.payload, dg.t_ns, points, &infos);
+    ASSERT_TRUE(summary);
+    EXPECT_EQ(summary->mode, velodyne::ReturnMode::Dual);
+    ++packets;
+  }
+  int both = 0, last = 0, strongest = 0;
+  for (const auto& i : infos) {
+    both += i.ret == velodyne::ReturnTag::Both;
+    last += i.ret == velodyne::ReturnTag::Last;
+    strongest += i.ret == velodyne::ReturnTag::Strongest;
+  }
+  EXPECT_NEAR(packets,
+              1.0 / (velodyne::packetDurationNs(velodyne::Model::VLP16, velodyne::ReturnMode::Dual) * 1e-9), 2);
+  EXPECT_GT(both, 10000);
+  EXPECT_GT(last, 0);  // tree crowns seen through (to something behind them: rarely, most go to the sky)
+  EXPECT_EQ(last, strongest);
+}
+
 // The wheel frames decode, with the DBC named in the manifest, to the true rear-axle speed.
 TEST(SimRecorder, WheelFramesDecodeToTrueSpeed) {
   const fs::path dir = simulate("parking_lot", 2, 30.0, "wheels", false, false);
