@@ -29,7 +29,7 @@ objects:
   - {type: row, from: [-31.5, 25], to: [-31.5, 95], spacing_m: 23, item: {type: pole, radius_m: 0.15, height_m: 8}}
   - {type: row, from: [10, 8], to: [120, 8], spacing_m: 15, item: {type: tree, trunk_radius_m: 0.2, trunk_height_m: 2.5, crown_radius_m: 2.0}}
   - {type: row, from: [-17, 30], to: [-17, 90], spacing_m: 12, item: {type: tree, trunk_radius_m: 0.25, trunk_height_m: 3, crown_radius_m: 2.5}}
-  - {type: row, from: [20, 116.5], to: [110, 116.5], spacing_m: 12, item: {type: car, yaw_deg: 0}}
+  - {type: row, from: [20, 112], to: [110, 112], spacing_m: 12, item: {type: car, yaw_deg: 0}}
   - {type: row, from: [150, 30], to: [150, 90], spacing_m: 15, item: {type: car, yaw_deg: 90}}
 trajectory:
   start: [0, 0]
