@@ -220,7 +220,7 @@ std::optional<PacketSummary> PacketDecoder::decode(std::span<const uint8_t> pack
         }
         const uint8_t* b = second + 3 * ch;
         const uint16_t d_b = le16(b);
-        const bool same = d_a == d_b && a[2] == b[2];
+        const bool same = d_a == d_b;  // one return reported twice (intensity may differ by a count)
         if (config_.returns != ReturnSelect::Strongest) {
           if (d_a == 0)
             ++stats_.no_return;

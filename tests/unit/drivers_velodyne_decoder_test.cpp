@@ -108,8 +108,7 @@ TEST_P(RoundTrip, DecodeOfEncodeIsIdentityWithinQuantisation) {
     for (int l = 0; l < lasersPerSequence(m); ++l) {
       const FiringSequence& a = mode == ReturnMode::Last ? f.last : f.strongest;
       if (mode == ReturnMode::Dual) {
-        const bool same = std::lround(f.last.range_m[l] / res) == std::lround(f.strongest.range_m[l] / res) &&
-                          f.last.intensity[l] == f.strongest.intensity[l];
+        const bool same = std::lround(f.last.range_m[l] / res) == std::lround(f.strongest.range_m[l] / res);
         expected += (f.last.range_m[l] > 0) + (!same && f.strongest.range_m[l] > 0);
       } else {
         expected += a.range_m[l] > 0;
@@ -200,8 +199,7 @@ TEST(VelodyneDecoder, DualSelectionAndTags) {
   size_t last = 0, strongest = 0, both = 0;
   for (const auto& f : firings)
     for (int l = 0; l < 16; ++l) {
-      const bool same = std::lround(f.last.range_m[l] / 0.002) == std::lround(f.strongest.range_m[l] / 0.002) &&
-                        f.last.intensity[l] == f.strongest.intensity[l];
+      const bool same = std::lround(f.last.range_m[l] / 0.002) == std::lround(f.strongest.range_m[l] / 0.002);
       if (same) {
         both += f.last.range_m[l] > 0;
       } else {

@@ -15,7 +15,7 @@
 namespace liwo::velodyne {
 
 // Which return a point is: Single (strongest/last mode), or in dual mode Last, Strongest, or Both when the two
-// returns of a firing are identical (emitted once).
+// returns of a firing have the same range (emitted once).
 enum class ReturnTag : uint8_t { Single, Last, Strongest, Both };
 enum class ReturnSelect { All, Last, Strongest };  // in dual mode, keep both returns or only one of them
 enum class TimeSource {
