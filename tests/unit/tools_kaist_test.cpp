@@ -138,6 +138,11 @@ TEST(KaistGlobalPose, Fixture) {
                Eigen::Vector3d(std::cos(0.2), std::sin(0.2), 0))
                   .norm(),
               0.0, 1e-8);
+  const eval::Trajectory traj = toTrajectory(gp);
+  ASSERT_EQ(traj.size(), 3u);
+  EXPECT_NEAR(traj[2].t_s - traj[0].t_s, 0.02, 1e-6);
+  EXPECT_NEAR(traj[1].p.x(), 332001.5, 1e-6);
+  EXPECT_NEAR(Eigen::AngleAxisd(traj[2].q).angle(), 0.2, 1e-8);
   EXPECT_NE(errorOf([] { parseGlobalPose("1,1,0,0,0,0,1,0,0,0,0,1\n", "g.csv"); }).find("g.csv:1: expected 13"),
             std::string::npos);
   EXPECT_NE(errorOf([] { parseGlobalPose("1,1,0,0,0,0,1,0,0,0,0,1,x\n", "g.csv"); }).find("g.csv:1: column 13"),

@@ -259,6 +259,19 @@ std::vector<GlobalPose> readGlobalPose(const std::filesystem::path& path) {
   return parseGlobalPose(text::readFile(path), path.string());
 }
 
+eval::Trajectory toTrajectory(const std::vector<GlobalPose>& poses) {
+  eval::Trajectory t;
+  t.reserve(poses.size());
+  for (const auto& g : poses) {
+    eval::StampedPose s;
+    s.t_s = static_cast<double>(g.t_ns) * 1e-9;
+    s.p = g.T_world_vehicle.translation();
+    s.q = Eigen::Quaterniond(g.T_world_vehicle.linear()).normalized();
+    t.push_back(s);
+  }
+  return t;
+}
+
 Sweep parseVelodyneBin(std::string_view bytes, const std::string& name, int64_t stamp_ns,
                        const VelodyneOptions& opt) {
   constexpr std::size_t kPointBytes = 16;

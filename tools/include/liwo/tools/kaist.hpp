@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "liwo/core/types.hpp"
+#include "liwo/tools/trajectory.hpp"
 
 namespace liwo::kaist {
 
@@ -75,6 +76,8 @@ struct GlobalPose {
 };
 std::vector<GlobalPose> parseGlobalPose(std::string_view text, const std::string& name);
 std::vector<GlobalPose> readGlobalPose(const std::filesystem::path& path);
+// For liwo-eval / writeTum: t_s = t_ns * 1e-9, the vehicle pose as in the file (global frame, not re-centred).
+eval::Trajectory toTrajectory(const std::vector<GlobalPose>& poses);
 
 // sensor_data/VLP_left|VLP_right/<stamp_ns>.bin: float32 x y z reflectance per point, little-endian, sensor frame
 // (x forward, y left, z up). The stamp (file name) is the END of the sweep. Per-point time: the sensor turns
