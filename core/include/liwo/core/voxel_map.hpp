@@ -17,16 +17,14 @@ struct VoxelMapConfig {
   double max_distance_m = 150.0;  // voxels farther than this from the current position are removed
 };
 
-// splitmix64 finaliser over the packed voxel key: packed keys of neighbouring voxels differ in few low bits, and
-// libstdc++'s identity hash for integers would put whole rows of voxels into neighbouring buckets.
+// One xor-shift-multiply round over the packed voxel key: packed keys of neighbouring voxels differ in few low
+// bits, and one round spreads them over the buckets at a fraction of a full splitmix64's cost (see
+// tests/bench/core_lidar_bench.cpp: BM_HashLookup).
 struct VoxelKeyHash {
   std::size_t operator()(uint64_t k) const noexcept {
-    k ^= k >> 30;
-    k *= 0xbf58476d1ce4e5b9ULL;
-    k ^= k >> 27;
-    k *= 0x94d049bb133111ebULL;
     k ^= k >> 31;
-    return static_cast<std::size_t>(k);
+    k *= 0x9e3779b97f4a7c15ULL;
+    return static_cast<std::size_t>(k ^ (k >> 29));
   }
 };
 
