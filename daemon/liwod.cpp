@@ -104,7 +104,7 @@ int main(int argc, char** argv) {
   };
   slots.report = [&publisher](const StatusReport& r) {
     if (!publisher->publishStatus(r)) spdlog::warn("status write failed");
-    spdlog::info("{}", statusLine(r));
+    spdlog::debug("{}", statusLine(r));  // STATUS= carries it too; keep the journal quiet
   };
   Pipeline pipeline(cfg, slots, notifier);
   if (const auto missing = pipeline.missingSlots(); !missing.empty()) {
