@@ -224,7 +224,17 @@ void Preintegration::repropagate(const Eigen::Vector3d& ba, const Eigen::Vector3
           Eigen::Vector3d::Constant(2 * n.gyro_noise_density * n.gyro_noise_density / dt), 2 * wheel_var / dt,
           2 * wheel_var / dt, Eigen::Vector3d::Constant(n.acc_bias_rw * n.acc_bias_rw * dt),
           Eigen::Vector3d::Constant(n.gyro_bias_rw * n.gyro_bias_rw * dt);
-      P = F * P * F.transpose() + G * Q.asDiagonal() * G.transpose();
+      // Bias rows of F are [0 I] and of G only pick the random walks: propagate the 12 motion rows densely.
+      const Eigen::Matrix<double, 12, 18> T = F.topRows<12>();
+      const Eigen::Matrix<double, 12, 18> Gt = G.topLeftCorner<12, 18>();
+      const Eigen::Matrix<double, 12, 18> TP = T * P;
+      Matrix18d Pn;
+      Pn.topLeftCorner<12, 12>() = TP * T.transpose() + Gt * Q.head<18>().asDiagonal() * Gt.transpose();
+      Pn.topRightCorner<12, 6>() = TP.rightCols<6>();
+      Pn.bottomLeftCorner<6, 12>() = Pn.topRightCorner<12, 6>().transpose();
+      Pn.bottomRightCorner<6, 6>() = P.bottomRightCorner<6, 6>();
+      Pn.bottomRightCorner<6, 6>().diagonal() += Q.tail<6>();
+      P = Pn;
     }
     q = q1;
     R0 = R1;
