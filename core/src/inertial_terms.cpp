@@ -73,7 +73,9 @@ InertialTermsReport addInertialWheelResiduals(ceres::Problem& problem, StateBloc
   if (mode == Mode::kLidar) return rep;
 
   const bool have_imu = preint != nullptr && preint->stats().valid;
-  const Eigen::Vector3d t_ok = config.T_imu_wheel.translation();
+  // The preintegration's extrinsic is the one eta was integrated with: it wins over the config's.
+  const Eigen::Isometry3d& T_ok = preint ? preint->T_imu_wheel() : config.T_imu_wheel;
+  const Eigen::Vector3d t_ok = T_ok.translation();
   if (have_imu) {
     rep.repropagated = preint->repropagateIfNeeded(
         Eigen::Map<const Eigen::Vector3d>(begin.ba), Eigen::Map<const Eigen::Vector3d>(begin.bg),
@@ -91,7 +93,6 @@ InertialTermsReport addInertialWheelResiduals(ceres::Problem& problem, StateBloc
   }
   if (!usesWheel(mode)) return rep;
 
-  const Eigen::Isometry3d& T_ok = config.T_imu_wheel;
   const double sigma_lat = config.wheel_non_holonomic ? config.noise.wheel_lateral_sigma_mps : 0.0;
   struct Side {
     StateBlocks& x;

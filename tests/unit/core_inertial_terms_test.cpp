@@ -18,7 +18,7 @@ struct Sweep {
   InertialTermsConfig cfg = [this] {
     InertialTermsConfig c;
     c.gravity_w = m.g_w;
-    c.T_imu_wheel = m.T_imu_wheel;
+    // c.T_imu_wheel left at identity on purpose: with a preintegration its extrinsic must be used.
     c.track_width_m = m.track_m;
     return c;
   }();
@@ -140,6 +140,7 @@ TEST(InertialTerms, LidarModeAddsOnlyConsistencyAndSetsManifolds) {
 TEST(InertialTerms, NoImuInLiwoStillAddsWheelVelocity) {
   Sweep s;
   StateBlocks b = StateBlocks::fromState(s.m.state(s.t0)), e = StateBlocks::fromState(s.m.state(s.t1));
+  s.cfg.T_imu_wheel = s.m.T_imu_wheel;
   ceres::Problem problem;
   const InertialTermsReport rep = addInertialWheelResiduals(
       problem, b, e, s.m.state(s.t0), nullptr, wheelAt(s.wheel, s.t0), wheelAt(s.wheel, s.t1), Mode::kLiwo, s.cfg);

@@ -24,7 +24,7 @@ namespace liwo {
 
 struct InertialTermsConfig {
   Eigen::Vector3d gravity_w{0.0, 0.0, -9.80665};  // gravity acceleration in world (from static init)
-  Eigen::Isometry3d T_imu_wheel = Eigen::Isometry3d::Identity();  // Extrinsics::T_imu_wheel (= the preint's)
+  Eigen::Isometry3d T_imu_wheel = Eigen::Isometry3d::Identity();  // used only when preint is null
   ImuWheelNoise noise;              // wheel observation sigmas (IMU noise lives in the preint)
   double track_width_m = 1.5;       // rear-wheel track, for the yaw-rate residual
   bool wheel_non_holonomic = true;  // lateral/vertical wheel velocity = 0 rows
