@@ -9,7 +9,7 @@ preprocess:
   max_range_m: 100.0
   point_stride: 1
   keypoint_voxel_m: 1.5
-  max_keypoints: 2500
+  max_keypoints: 1500
 map:
   voxel_size_m: 1.0        # paper Sec. IV-D
   max_points_per_voxel: 20

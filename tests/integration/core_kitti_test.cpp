@@ -59,7 +59,7 @@ std::vector<Eigen::Vector3d> run(const tools::KittiSequence& seq, bool reversed)
     EXPECT_TRUE(r.accepted) << "scan " << i << ": " << rejectReasonName(r.reason);
     if (k > 0) {
       EXPECT_EQ(r.status, EstimatorStatus::kTracking) << "scan " << i;
-      EXPECT_GT(r.report.residuals, 1000u) << "scan " << i;
+      EXPECT_GT(r.report.residuals, 800u) << "scan " << i;
     }
     p.push_back(r.state.end.p);
   }

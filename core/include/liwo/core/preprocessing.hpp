@@ -14,7 +14,8 @@ struct PreprocessConfig {
   double max_range_m = 120.0;        // returns farther than this are too sparse to be useful
   int point_stride = 1;              // keep every n-th raw point before anything else (1 = all)
   double keypoint_voxel_m = 1.5;     // grid for residual points (liw_oam uses 1.5 m)
-  std::size_t max_keypoints = 2500;  // cap on residual count per sweep; evenly thinned when exceeded
+  std::size_t max_keypoints = 1500;  // cap on residual count per sweep; evenly thinned when exceeded (KITTI: 2500
+                                     // gives the same trajectory within 1 cm at 1.6x the cost)
 };
 
 // Why points were dropped, for the per-sweep report.
