@@ -2,7 +2,6 @@
 
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <sstream>
 
 #include "liwo/tools/recording.hpp"
@@ -87,7 +86,8 @@ TEST(Recording, ManifestRoundTrip) {
   EXPECT_EQ(r2.generator, r.generator);
 }
 
-// Replaces the first match of `from` in the saved manifest and expects loadManifest to fail naming `key`.
+// Replaces the rest of the first line containing `from` (from there on) by `to` in the saved manifest, and
+// expects loadManifest to fail naming `key`. (No std::regex: g++ 12 warns inside it under ASan.)
 void expectError(const std::string& name, const std::string& from, const std::string& to, const std::string& key) {
   const auto dir = tempDir(name);
   saveManifest(dir / "manifest.yaml", sample());
@@ -95,9 +95,10 @@ void expectError(const std::string& name, const std::string& from, const std::st
   std::stringstream ss;
   ss << in.rdbuf();
   in.close();
-  const std::string text =
-      std::regex_replace(ss.str(), std::regex(from), to, std::regex_constants::format_first_only);
-  ASSERT_NE(text, ss.str()) << "pattern not found: " << from;
+  std::string text = ss.str();
+  const size_t at = text.find(from);
+  ASSERT_NE(at, std::string::npos) << "not found: " << from;
+  text.replace(at, text.find('\n', at) - at, to);
   std::ofstream(dir / "manifest.yaml") << text;
   try {
     loadManifest(dir / "manifest.yaml");
@@ -112,12 +113,11 @@ TEST(Recording, ErrorsNameTheKey) {
   expectError("model", "model: HDL32E", "model: HDL64", "sensors.lidar.model");
   expectError("port", "port: 7001", "port: 70000", "sensors.imu.port");
   expectError("rate", "rate_hz: 100", "rate_hz: -5", "sensors.imu.rate_hz");
-  expectError("noise", "gyro_noise_density: [^\\n]*", "gyro_noise_density: abc", "sensors.imu.gyro_noise_density");
+  expectError("noise", "gyro_noise_density:", "gyro_noise_density: abc", "sensors.imu.gyro_noise_density");
   expectError("ticks", "ticks_per_rev: 96", "ticks_per_rev: 0", "sensors.wheel.ticks_per_rev");
-  expectError("quat", "rotation_xyzw: \\[[^\\]]*\\]", "rotation_xyzw: [0, 0, 0, 2]",
-              "sensors.lidar.T_imu_lidar.rotation_xyzw");
-  expectError("missing", "  dbc: [^\\n]*\\n", "\n", "sensors.wheel.dbc");
-  expectError("gravity", "gravity_mps2: \\[[^\\]]*\\]", "gravity_mps2: [0, 0]", "gravity_mps2");
+  expectError("quat", "rotation_xyzw:", "rotation_xyzw: [0, 0, 0, 2]", "sensors.lidar.T_imu_lidar.rotation_xyzw");
+  expectError("missing", "  dbc:", "  dbx: x", "sensors.wheel.dbc");
+  expectError("gravity", "gravity_mps2:", "gravity_mps2: [0, 0]", "gravity_mps2");
   expectError("kind", "kind: pulse", "kind: hall", "sensors.wheel.kind");
   expectError("sum", "checksum_kind: liwo_sum8", "checksum_kind: crc99", "sensors.wheel.checksum_kind");
 }
