@@ -5,6 +5,9 @@
 
 #include <cmath>
 #include <filesystem>
+#include <string>
+
+#include <unistd.h>
 
 #include "liwo/tools/sim_config.hpp"
 #include "liwo/tools/sim_recorder.hpp"
@@ -19,7 +22,8 @@ namespace fs = std::filesystem;
 class RecordingReaderTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    dir_ = fs::temp_directory_path() / "liwo_recording_reader_test";
+    // One folder per process: CTest runs each case as its own process, possibly in parallel.
+    dir_ = fs::temp_directory_path() / ("liwo_recording_reader_test_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     sim::SimOptions opt;
     opt.seed = 7;
