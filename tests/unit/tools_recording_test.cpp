@@ -1,8 +1,10 @@
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string>
 
 #include "liwo/tools/recording.hpp"
 
@@ -10,7 +12,8 @@ namespace liwo {
 namespace {
 
 std::filesystem::path tempDir(const std::string& name) {
-  auto d = std::filesystem::temp_directory_path() / ("liwo_recording_test_" + name);
+  auto d = std::filesystem::temp_directory_path() /
+           ("liwo_recording_test_" + std::to_string(::getpid()) + "_" + name);  // ctest may run cases in parallel
   std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d;

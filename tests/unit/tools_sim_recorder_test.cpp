@@ -1,10 +1,12 @@
 // liwo-sim recordings end to end: the same seed gives the same bytes, and the project's own decoders read the
 // files back into points on the scene's surfaces, IMU samples and wheel speeds that match the ground truth.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <fstream>
 #include <sstream>
+#include <string>
 
 #include "liwo/core/so3.hpp"
 #include "liwo/drivers/candump.hpp"
@@ -24,13 +26,26 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// Removes this process's recordings when the tests end (they are tens of MB).
+struct RemoveRecordings : ::testing::Environment {
+  void TearDown() override {
+    const std::string prefix = "liwo_sim_test_" + std::to_string(::getpid()) + "_";
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(fs::temp_directory_path(), ec))
+      if (e.path().filename().string().rfind(prefix, 0) == 0) fs::remove_all(e.path(), ec);
+  }
+};
+[[maybe_unused]] ::testing::Environment* const kRemoveRecordings =
+    ::testing::AddGlobalTestEnvironment(new RemoveRecordings);
+
 fs::path dbcPath() {
   return test::sourceDir() / "config/dbc/liwo_wheel.dbc";
 }
 
 fs::path simulate(const std::string& scene, uint64_t seed, double duration, const std::string& tag, bool noise,
                   bool lidar = true) {
-  const fs::path dir = fs::temp_directory_path() / ("liwo_sim_test_" + tag);
+  // Per process: ctest may run the cases of this binary (and of other build trees) in parallel.
+  const fs::path dir = fs::temp_directory_path() / ("liwo_sim_test_" + std::to_string(::getpid()) + "_" + tag);
   fs::remove_all(dir);
   SimOptions o;
   o.seed = seed;
