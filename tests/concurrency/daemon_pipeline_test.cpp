@@ -78,7 +78,7 @@ auto lidarScript(uint64_t n) {
   };
 }
 
-TEST(Pipeline, NamesMissingSlotsAndRefusesToStart) {
+TEST(DaemonPipeline, NamesMissingSlotsAndRefusesToStart) {
   NotifyLog log;
   Notifier n([&](std::string_view s) { log.add(s); }, 0);
   Config c = lioConfig();
@@ -90,7 +90,7 @@ TEST(Pipeline, NamesMissingSlotsAndRefusesToStart) {
   EXPECT_EQ(log.count(""), 0u);
 }
 
-TEST(Pipeline, DeliversEveryImuSampleInOrderAndReportsReady) {
+TEST(DaemonPipeline, DeliversEveryImuSampleInOrderAndReportsReady) {
   constexpr int64_t kImu = 3000;
   NotifyLog log;
   Notifier n([&](std::string_view s) { log.add(s); }, 0);
@@ -166,7 +166,7 @@ TEST(Pipeline, DeliversEveryImuSampleInOrderAndReportsReady) {
   EXPECT_TRUE(some_latency);
 }
 
-TEST(Pipeline, WatchdogStopsExactlyWhileTheEstimatorIsStuck) {
+TEST(DaemonPipeline, WatchdogStopsExactlyWhileTheEstimatorIsStuck) {
   NotifyLog log;
   Notifier n([&](std::string_view s) { log.add(s); }, 10'000'000);  // WatchdogSec=10ms: ping every 5 ms
   std::promise<void> entered;
@@ -203,7 +203,7 @@ TEST(Pipeline, WatchdogStopsExactlyWhileTheEstimatorIsStuck) {
   p.stop();
 }
 
-TEST(Pipeline, ImuOverflowIsCountedAndReportedNotSilent) {
+TEST(DaemonPipeline, ImuOverflowIsCountedAndReportedNotSilent) {
   NotifyLog log;
   Notifier n([&](std::string_view s) { log.add(s); }, 0);
   PipelineOptions opt = smallOptions();

@@ -12,7 +12,7 @@ namespace {
 using namespace liwo::daemon;
 using namespace std::chrono_literals;
 
-TEST(SampleQueueStress, EverySampleArrivesOnceAndInOrder) {
+TEST(DaemonSampleQueueStress, EverySampleArrivesOnceAndInOrder) {
   constexpr int64_t kN = 200000;
   SampleQueue<liwo::ImuSample> q(64);  // small, so the producer often finds it full
   std::atomic<uint64_t> full_events{0};
@@ -40,7 +40,7 @@ TEST(SampleQueueStress, EverySampleArrivesOnceAndInOrder) {
   EXPECT_EQ(q.depth(), 0u);
 }
 
-TEST(SweepChannelStress, ProcessedPlusDroppedEqualsProduced) {
+TEST(DaemonSweepChannelStress, ProcessedPlusDroppedEqualsProduced) {
   constexpr uint64_t kN = 20000;
   constexpr size_t kPoints = 32;
   std::atomic<uint64_t> dropped{0};

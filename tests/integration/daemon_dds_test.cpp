@@ -91,7 +91,7 @@ OdometryOut odom(int i) {
   return o;
 }
 
-class DdsTest : public ::testing::Test {
+class DaemonDdsTest : public ::testing::Test {
  protected:
   void SetUp() override {
     useLoopbackOnly();
@@ -102,7 +102,7 @@ class DdsTest : public ::testing::Test {
   DdsConfig cfg_;
 };
 
-TEST_F(DdsTest, EveryOdometryArrivesCompleteAndInOrder) {
+TEST_F(DaemonDdsTest, EveryOdometryArrivesCompleteAndInOrder) {
   constexpr int kN = 50;
   Publisher pub(cfg_);
   Reader reader(cfg_.domain, TopicKind::kOdometry, cfg_.odometry_topic);
@@ -133,7 +133,7 @@ TEST_F(DdsTest, EveryOdometryArrivesCompleteAndInOrder) {
   EXPECT_EQ(got.size(), static_cast<size_t>(kN));
 }
 
-TEST_F(DdsTest, BestEffortPoseDeliversTheNewest) {
+TEST_F(DaemonDdsTest, BestEffortPoseDeliversTheNewest) {
   Publisher pub(cfg_);
   Reader reader(cfg_.domain, TopicKind::kPose, cfg_.pose_topic);
   ASSERT_TRUE(waitMatched(pub, TopicKind::kPose));
@@ -150,7 +150,7 @@ TEST_F(DdsTest, BestEffortPoseDeliversTheNewest) {
   EXPECT_EQ(newest, odom(9).t_ns);
 }
 
-TEST_F(DdsTest, LateStatusReaderGetsTheLastReport) {
+TEST_F(DaemonDdsTest, LateStatusReaderGetsTheLastReport) {
   Publisher pub(cfg_);
   StatusReport r;
   r.stamp_ns = 123;
@@ -191,7 +191,7 @@ TEST_F(DdsTest, LateStatusReaderGetsTheLastReport) {
   EXPECT_EQ(n, 1);
 }
 
-TEST_F(DdsTest, TopicNamesFollowTheRos2Convention) {
+TEST_F(DaemonDdsTest, TopicNamesFollowTheRos2Convention) {
   // ROS 2 topic /liwo/odometry is DDS topic rt/liwo/odometry; the defaults must say so.
   EXPECT_EQ(DdsConfig{}.odometry_topic, "rt/liwo/odometry");
   EXPECT_EQ(DdsConfig{}.pose_topic, "rt/liwo/pose");

@@ -46,7 +46,7 @@ RunResult run(const std::string& cmd) {
   return r;
 }
 
-class ProgramTest : public ::testing::Test {
+class DaemonProgramTest : public ::testing::Test {
  protected:
   void SetUp() override {
     liwod_ = binaryDir() / "daemon" / "liwod";
@@ -62,7 +62,7 @@ class ProgramTest : public ::testing::Test {
   fs::path liwod_, echo_, dir_;
 };
 
-TEST_F(ProgramTest, CheckConfigSaysOkForTheShippedProfile) {
+TEST_F(DaemonProgramTest, CheckConfigSaysOkForTheShippedProfile) {
   ASSERT_TRUE(fs::exists(liwod_)) << liwod_ << " not built";
   const RunResult r = run(liwod_.string() + " --config " +
                           (liwo::test::sourceDir() / "config/liwod.yaml").string() + " --check-config");
@@ -70,7 +70,7 @@ TEST_F(ProgramTest, CheckConfigSaysOkForTheShippedProfile) {
   EXPECT_EQ(r.output, "OK\n");
 }
 
-TEST_F(ProgramTest, CheckConfigListsEveryErrorWithItsKey) {
+TEST_F(DaemonProgramTest, CheckConfigListsEveryErrorWithItsKey) {
   ASSERT_TRUE(fs::exists(liwod_));
   const fs::path cfg =
       write("bad.yaml", "mode: lio\nsensors: {lidar: {model: VLP-16, prot: 2368}}\ndeadline_ms: 0\n");
@@ -83,14 +83,14 @@ TEST_F(ProgramTest, CheckConfigListsEveryErrorWithItsKey) {
   EXPECT_EQ(r.output.find("OK"), std::string::npos);
 }
 
-TEST_F(ProgramTest, CheckConfigOfAMissingFileFails) {
+TEST_F(DaemonProgramTest, CheckConfigOfAMissingFileFails) {
   ASSERT_TRUE(fs::exists(liwod_));
   const RunResult r = run(liwod_.string() + " --config " + (dir_ / "nope.yaml").string() + " --check-config");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("cannot read config file"), std::string::npos) << r.output;
 }
 
-TEST_F(ProgramTest, InvalidConfigAtStartIsExitCode78) {
+TEST_F(DaemonProgramTest, InvalidConfigAtStartIsExitCode78) {
   ASSERT_TRUE(fs::exists(liwod_));
   const fs::path cfg = write("bad.yaml", "mode: fly\n");
   const RunResult r = run(liwod_.string() + " --config " + cfg.string());
@@ -98,7 +98,7 @@ TEST_F(ProgramTest, InvalidConfigAtStartIsExitCode78) {
   EXPECT_NE(r.output.find("mode: must be one of lidar, lio, liwo"), std::string::npos) << r.output;
 }
 
-TEST_F(ProgramTest, RefusesToRunWithoutRealEstimatorAndDrivers) {
+TEST_F(DaemonProgramTest, RefusesToRunWithoutRealEstimatorAndDrivers) {
   ASSERT_TRUE(fs::exists(liwod_));
   // Until the lead wires the drivers and the estimator in, liwod must say so and fail, never fake output.
   const RunResult r =
@@ -107,7 +107,7 @@ TEST_F(ProgramTest, RefusesToRunWithoutRealEstimatorAndDrivers) {
   EXPECT_NE(r.output.find("refusing to run"), std::string::npos) << r.output;
 }
 
-TEST_F(ProgramTest, EchoRecordsOdometryAsTum) {
+TEST_F(DaemonProgramTest, EchoRecordsOdometryAsTum) {
   ASSERT_TRUE(fs::exists(echo_)) << echo_ << " not built";
   // Loopback only, random domain: nothing leaves this host and parallel runs do not meet.
   setenv("CYCLONEDDS_URI",
@@ -162,7 +162,7 @@ TEST_F(ProgramTest, EchoRecordsOdometryAsTum) {
   EXPECT_EQ(lines, 5);
 }
 
-TEST_F(ProgramTest, EchoTimesOutWithExitCode1WhenNothingIsPublished) {
+TEST_F(DaemonProgramTest, EchoTimesOutWithExitCode1WhenNothingIsPublished) {
   ASSERT_TRUE(fs::exists(echo_));
   setenv("CYCLONEDDS_URI",
          "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface address=\"127.0.0.1\"/>"
@@ -173,7 +173,7 @@ TEST_F(ProgramTest, EchoTimesOutWithExitCode1WhenNothingIsPublished) {
   EXPECT_NE(r.output.find("0 of 1 messages"), std::string::npos) << r.output;
 }
 
-TEST_F(ProgramTest, SystemdUnitsVerify) {
+TEST_F(DaemonProgramTest, SystemdUnitsVerify) {
   if (run("command -v systemd-analyze").exit_code != 0) GTEST_SKIP() << "systemd-analyze not installed";
   ASSERT_TRUE(fs::exists(liwod_));
   // The units name the installed binary; point them at the built one so verify can check the command.

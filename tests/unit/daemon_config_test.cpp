@@ -17,7 +17,7 @@ using liwo::daemon::parseConfig;
 namespace fs = std::filesystem;
 
 // A temporary folder with a small DBC, removed at the end of each test.
-class ConfigTest : public ::testing::Test {
+class DaemonConfigTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() / ("liwo_cfg_" + std::to_string(::getpid()) + "_" +
@@ -88,7 +88,7 @@ threads:
 logging: {level: debug, latency_csv: lat.csv}
 )";
 
-TEST_F(ConfigTest, MinimalLioConfigGetsDefaults) {
+TEST_F(DaemonConfigTest, MinimalLioConfigGetsDefaults) {
   const ConfigResult r = parse(kLio);
   ASSERT_TRUE(r.ok()) << r.errors.front().str();
   EXPECT_EQ(r.config.mode, liwo::daemon::Mode::kLio);
@@ -102,7 +102,7 @@ TEST_F(ConfigTest, MinimalLioConfigGetsDefaults) {
   EXPECT_NEAR(r.config.extrinsics.T_imu_lidar.translation().z(), 0.1, 1e-12);
 }
 
-TEST_F(ConfigTest, FullLiwoConfigIsReadCompletely) {
+TEST_F(DaemonConfigTest, FullLiwoConfigIsReadCompletely) {
   const ConfigResult r = parse(kLiwo);
   ASSERT_TRUE(r.ok()) << r.errors.front().str();
   const auto& c = r.config;
@@ -141,7 +141,7 @@ TEST_F(ConfigTest, FullLiwoConfigIsReadCompletely) {
   EXPECT_NEAR(c.extrinsics.T_imu_wheel.translation().x(), -1.0, 1e-12);
 }
 
-TEST_F(ConfigTest, RollAndPitchFollowRep103) {
+TEST_F(DaemonConfigTest, RollAndPitchFollowRep103) {
   const ConfigResult r = parse(R"(
 mode: lio
 sensors: {lidar: {model: VLP-16}, imu: {port: 1}}
@@ -153,13 +153,13 @@ extrinsics: {T_imu_lidar: {xyz: [0, 0, 0], rpy_deg: [90, 0, 0]}}
   EXPECT_NEAR((y - Eigen::Vector3d::UnitZ()).norm(), 0.0, 1e-12);
 }
 
-TEST_F(ConfigTest, ShippedDefaultProfileIsValid) {
+TEST_F(DaemonConfigTest, ShippedDefaultProfileIsValid) {
   const auto r = liwo::daemon::loadConfig(liwo::test::sourceDir() / "config" / "liwod.yaml");
   ASSERT_TRUE(r.ok()) << r.errors.front().str();
   EXPECT_EQ(r.config.mode, liwo::daemon::Mode::kLio);
 }
 
-TEST_F(ConfigTest, ShippedRav4ProfileIsValidAgainstTheRealDbc) {
+TEST_F(DaemonConfigTest, ShippedRav4ProfileIsValidAgainstTheRealDbc) {
   LIWO_REQUIRE_SHARED_DATA(dbc, "dbc/_toyota_2017.dbc");
   std::ifstream in(liwo::test::sourceDir() / "config" / "liwod-rav4.yaml");
   const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
@@ -170,7 +170,7 @@ TEST_F(ConfigTest, ShippedRav4ProfileIsValidAgainstTheRealDbc) {
   EXPECT_EQ(r.config.can.left.message, "WHEEL_SPEEDS");
 }
 
-TEST_F(ConfigTest, UnknownKeysAreRejectedWithAHint) {
+TEST_F(DaemonConfigTest, UnknownKeysAreRejectedWithAHint) {
   expectError(kLio + "deadline: 10\n", "deadline", "did you mean 'deadline_ms'?");
   expectError(kLio + "colour: red\n", "colour", "allowed here:");
   std::string typo = kLio;
@@ -179,11 +179,11 @@ TEST_F(ConfigTest, UnknownKeysAreRejectedWithAHint) {
   expectError(kLio + "threads: {estimater: {priority: 3}}\n", "threads.estimater", "did you mean 'estimator'?");
 }
 
-TEST_F(ConfigTest, DuplicateKeysAreRejected) {
+TEST_F(DaemonConfigTest, DuplicateKeysAreRejected) {
   expectError(kLio + "mode: liwo\n", "mode", "duplicate key");
 }
 
-TEST_F(ConfigTest, WrongTypesAreRejected) {
+TEST_F(DaemonConfigTest, WrongTypesAreRejected) {
   expectError(kLio + "deadline_ms: soon\n", "deadline_ms", "must be an integer");
   expectError(kLio + "deadline_ms: 2.5\n", "deadline_ms", "must be an integer");
   expectError(kLio + "dds: {domain: [1]}\n", "dds.domain", "must be an integer");
@@ -195,7 +195,7 @@ TEST_F(ConfigTest, WrongTypesAreRejected) {
   expectError(kLio + "threads: {estimator: {cpus: [zero]}}\n", "threads.estimator.cpus[0]", "CPU number");
 }
 
-TEST_F(ConfigTest, OutOfRangeValuesAreRejected) {
+TEST_F(DaemonConfigTest, OutOfRangeValuesAreRejected) {
   std::string bad_port = kLio;
   bad_port.replace(bad_port.find("port: 2368"), 10, "port: 70000");
   expectError(bad_port, "sensors.lidar.port", "[1, 65535], got 70000");
@@ -215,7 +215,7 @@ TEST_F(ConfigTest, OutOfRangeValuesAreRejected) {
   expectError(far, "extrinsics.T_imu_lidar.xyz[2]", "[-10, 10]");
 }
 
-TEST_F(ConfigTest, BadChoicesAndAddressesAreRejected) {
+TEST_F(DaemonConfigTest, BadChoicesAndAddressesAreRejected) {
   expectError(R"(
 mode: slam
 sensors: {lidar: {model: VLP-16}}
@@ -235,7 +235,7 @@ sensors: {lidar: {model: VLP-16}}
   expectError(kLio + "dds: {pose_topic: rt/liwo/odometry}\n", "dds", "must be different");
 }
 
-TEST_F(ConfigTest, MissingRequiredKeysAreRejected) {
+TEST_F(DaemonConfigTest, MissingRequiredKeysAreRejected) {
   expectError("sensors: {lidar: {model: VLP-16}}\n", "mode", "missing");
   expectError("mode: lidar\n", "sensors", "missing");
   expectError("mode: lidar\nsensors: {lidar: {port: 1}}\n", "sensors.lidar.model", "missing");
@@ -260,7 +260,7 @@ TEST_F(ConfigTest, MissingRequiredKeysAreRejected) {
   expectError(kLio + "extrinsics: {}\n", "extrinsics", "duplicate key");
 }
 
-TEST_F(ConfigTest, RotationMustBeGivenExactlyOnceAndUnit) {
+TEST_F(DaemonConfigTest, RotationMustBeGivenExactlyOnceAndUnit) {
   const std::string base = "mode: lio\nsensors: {lidar: {model: VLP-16}, imu: {port: 1}}\nextrinsics:\n";
   expectError(base + "  T_imu_lidar: {xyz: [0,0,0]}\n", "extrinsics.T_imu_lidar", "exactly one rotation");
   expectError(base + "  T_imu_lidar: {xyz: [0,0,0], rpy_deg: [0,0,0], quat_xyzw: [0,0,0,1]}\n",
@@ -272,7 +272,7 @@ TEST_F(ConfigTest, RotationMustBeGivenExactlyOnceAndUnit) {
   expectError(base + "  T_imu_lidar: {rpy_deg: [0,0,0]}\n", "extrinsics.T_imu_lidar.xyz", "missing");
 }
 
-TEST_F(ConfigTest, CanFilesAndSignalsAreChecked) {
+TEST_F(DaemonConfigTest, CanFilesAndSignalsAreChecked) {
   std::string missing = kLiwo;
   missing.replace(missing.find("car.dbc"), 7, "nope.dbc");
   expectError(missing, "sensors.can.dbc", "file not found");
@@ -296,13 +296,13 @@ TEST_F(ConfigTest, CanFilesAndSignalsAreChecked) {
   expectError(csv, "logging.latency_csv", "folder does not exist");
 }
 
-TEST_F(ConfigTest, SamePortForLidarAndImuIsRejected) {
+TEST_F(DaemonConfigTest, SamePortForLidarAndImuIsRejected) {
   std::string same = kLio;
   same.replace(same.find("port: 10110"), 11, "port: 2368");
   expectError(same, "sensors.imu.port", "same as sensors.lidar.port");
 }
 
-TEST_F(ConfigTest, BrokenFilesAreReportedNotThrown) {
+TEST_F(DaemonConfigTest, BrokenFilesAreReportedNotThrown) {
   expectError("mode: [lio\n", "", "YAML syntax error at line");
   expectError("", "", "empty");
   expectError("- a\n- b\n", "", "must be a mapping");
@@ -312,7 +312,7 @@ TEST_F(ConfigTest, BrokenFilesAreReportedNotThrown) {
   EXPECT_NE(r.errors.front().problem.find("cannot read config file"), std::string::npos);
 }
 
-TEST_F(ConfigTest, AllErrorsAreReportedAtOnce) {
+TEST_F(DaemonConfigTest, AllErrorsAreReportedAtOnce) {
   const ConfigResult r = parse("mode: slam\ndeadline_ms: -1\nsensors: {lidar: {model: X, port: 0}}\nfoo: 1\n");
   EXPECT_GE(r.errors.size(), 5u);
 }

@@ -17,7 +17,7 @@ namespace {
 using namespace liwo::daemon;
 using namespace std::chrono_literals;
 
-TEST(LatencyWindow, NearestRankPercentiles) {
+TEST(DaemonLatencyWindow, NearestRankPercentiles) {
   LatencyWindow w(1000);
   EXPECT_EQ(w.percentile(50), 0.0);         // empty
   for (int i = 100; i >= 1; --i) w.add(i);  // 1..100 in reverse order
@@ -33,7 +33,7 @@ TEST(LatencyWindow, NearestRankPercentiles) {
   EXPECT_EQ(w.max(), 0.0);
 }
 
-TEST(LatencyWindow, KeepsTheNewestWhenFull) {
+TEST(DaemonLatencyWindow, KeepsTheNewestWhenFull) {
   LatencyWindow w(4);
   for (double v : {100.0, 100.0, 1.0, 2.0, 3.0, 4.0}) w.add(v);
   EXPECT_EQ(w.size(), 4u);
@@ -41,7 +41,7 @@ TEST(LatencyWindow, KeepsTheNewestWhenFull) {
   EXPECT_DOUBLE_EQ(w.max(), 100.0);          // but the period's max remembers them
 }
 
-TEST(StatusLine, NamesStateRatesAndOverflows) {
+TEST(DaemonStatusLine, NamesStateRatesAndOverflows) {
   StatusReport r;
   r.state = EstimatorState::kDegraded;
   r.mode = Mode::kLiwo;
@@ -58,7 +58,7 @@ TEST(StatusLine, NamesStateRatesAndOverflows) {
   EXPECT_NE(line.find("no wheel data"), std::string::npos) << line;
 }
 
-TEST(Watchdog, PingsAtTwiceTheRequiredRate) {
+TEST(DaemonWatchdog, PingsAtTwiceTheRequiredRate) {
   Watchdog wd(1'000'000'000);  // WatchdogSec=1
   EXPECT_TRUE(wd.enabled());
   EXPECT_TRUE(wd.due(5'000'000'000));  // first iteration pings at once
@@ -69,13 +69,13 @@ TEST(Watchdog, PingsAtTwiceTheRequiredRate) {
   EXPECT_TRUE(wd.due(7'000'000'000));  // after a long gap, the next iteration pings
 }
 
-TEST(Watchdog, DisabledNeverPings) {
+TEST(DaemonWatchdog, DisabledNeverPings) {
   Watchdog wd(0);
   EXPECT_FALSE(wd.enabled());
   for (int64_t t = 1; t < 10'000'000'000; t += 1'000'000'000) EXPECT_FALSE(wd.due(t));
 }
 
-TEST(Notifier, SendsSdNotifyLines) {
+TEST(DaemonNotifier, SendsSdNotifyLines) {
   std::vector<std::string> sent;
   Notifier n([&](std::string_view m) { sent.emplace_back(m); }, 2'000'000'000);
   n.ready();
@@ -86,7 +86,7 @@ TEST(Notifier, SendsSdNotifyLines) {
   EXPECT_EQ(n.watchdogIntervalNs(), 2'000'000'000);
 }
 
-TEST(RosTime, FloorsSecondsSoNanosecIsInRange) {
+TEST(DaemonRosTime, FloorsSecondsSoNanosecIsInRange) {
   const auto a = toRosTime(1'500'000'001);
   EXPECT_EQ(a.sec_, 1);
   EXPECT_EQ(a.nanosec_, 500'000'001u);
@@ -97,7 +97,7 @@ TEST(RosTime, FloorsSecondsSoNanosecIsInRange) {
   EXPECT_EQ(fromRosTime(toRosTime(1'700'000'000'123'456'789)), 1'700'000'000'123'456'789);
 }
 
-TEST(ToOdometry, TwistIsInTheBodyFrame) {
+TEST(DaemonToOdometry, TwistIsInTheBodyFrame) {
   liwo::NavState x;
   x.t_ns = 42;
   x.p = {1, 2, 3};
@@ -111,13 +111,13 @@ TEST(ToOdometry, TwistIsInTheBodyFrame) {
   EXPECT_NEAR((o.p - x.p).norm(), 0.0, 1e-12);
 }
 
-TEST(TopicTable, TypesCarryRos2DdsNames) {
+TEST(DaemonTopicTable, TypesCarryRos2DdsNames) {
   EXPECT_STREQ(topicDescriptor(TopicKind::kOdometry)->m_typename, "nav_msgs::msg::dds_::Odometry_");
   EXPECT_STREQ(topicDescriptor(TopicKind::kPose)->m_typename, "geometry_msgs::msg::dds_::PoseStamped_");
   EXPECT_STREQ(topicDescriptor(TopicKind::kStatus)->m_typename, "liwo::msg::Status");
 }
 
-TEST(TopicTable, QosIsAsDocumented) {
+TEST(DaemonTopicTable, QosIsAsDocumented) {
   struct Want {
     TopicKind kind;
     dds_reliability_kind_t rel;
@@ -152,7 +152,7 @@ bool send(SweepChannel& ch, uint64_t seq) {
   return ch.commit(s);
 }
 
-TEST(SweepChannel, ConsumerDropsTheOldestBeyondTheBacklog) {
+TEST(DaemonSweepChannel, ConsumerDropsTheOldestBeyondTheBacklog) {
   std::atomic<uint64_t> dropped{0};
   SweepChannel ch(4, 1, 16, dropped);
   for (uint64_t i = 1; i <= 3; ++i) ASSERT_TRUE(send(ch, i));
@@ -164,7 +164,7 @@ TEST(SweepChannel, ConsumerDropsTheOldestBeyondTheBacklog) {
   EXPECT_EQ(ch.take(0us), nullptr);
 }
 
-TEST(SweepChannel, BacklogOfTwoKeepsTheTwoNewestInOrder) {
+TEST(DaemonSweepChannel, BacklogOfTwoKeepsTheTwoNewestInOrder) {
   std::atomic<uint64_t> dropped{0};
   SweepChannel ch(4, 2, 16, dropped);
   for (uint64_t i = 1; i <= 4; ++i) ASSERT_TRUE(send(ch, i));
@@ -179,7 +179,7 @@ TEST(SweepChannel, BacklogOfTwoKeepsTheTwoNewestInOrder) {
   EXPECT_EQ(dropped.load(), 2u);
 }
 
-TEST(SweepChannel, FullQueueCountsTheDropAndKeepsBuffers) {
+TEST(DaemonSweepChannel, FullQueueCountsTheDropAndKeepsBuffers) {
   std::atomic<uint64_t> dropped{0};
   SweepChannel ch(2, 2, 16, dropped);
   EXPECT_TRUE(send(ch, 1));
@@ -196,7 +196,7 @@ TEST(SweepChannel, FullQueueCountsTheDropAndKeepsBuffers) {
   EXPECT_TRUE(s->sweep.points.capacity() >= 16u);
 }
 
-TEST(SweepChannel, AcquireReturnsClearedBuffersAndNullWhenAllInFlight) {
+TEST(DaemonSweepChannel, AcquireReturnsClearedBuffersAndNullWhenAllInFlight) {
   std::atomic<uint64_t> dropped{0};
   SweepChannel ch(1, 1, 8, dropped);  // 3 buffers: 1 queued + 1 filling + 1 processing
   SweepSlot* a = ch.acquire();
@@ -218,7 +218,7 @@ TEST(SweepChannel, AcquireReturnsClearedBuffersAndNullWhenAllInFlight) {
   EXPECT_EQ(again->received_ns, 0);
 }
 
-TEST(SampleQueue, FullQueueRefusesInsteadOfDropping) {
+TEST(DaemonSampleQueue, FullQueueRefusesInsteadOfDropping) {
   SampleQueue<liwo::ImuSample> q(3);
   liwo::ImuSample s;
   for (int i = 0; i < 3; ++i) {
@@ -236,7 +236,7 @@ TEST(SampleQueue, FullQueueRefusesInsteadOfDropping) {
   EXPECT_FALSE(q.popFor(out, 1ms));
 }
 
-TEST(SignalWaiter, ReceivesSignalsSynchronouslyAndTimesOut) {
+TEST(DaemonSignalWaiter, ReceivesSignalsSynchronouslyAndTimesOut) {
   SignalWaiter w;
   EXPECT_EQ(w.wait(10ms), 0);
   ASSERT_EQ(kill(getpid(), SIGUSR1), 0);  // blocked: stays pending instead of killing the process
