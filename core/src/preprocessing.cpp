@@ -48,7 +48,8 @@ std::vector<Point> downsampleSweep(const Sweep& sweep, const PreprocessConfig& c
       continue;
     }
     const double r2 = double(p.x) * p.x + double(p.y) * p.y + double(p.z) * p.z;
-    if (r2 < min2 || r2 > max2) {
+    if (r2 < min2 || r2 > max2 || std::abs(p.x * inv) > 1e6 || std::abs(p.y * inv) > 1e6 ||
+        std::abs(p.z * inv) > 1e6) {
       ++c.out_of_range;
       continue;
     }
@@ -69,7 +70,11 @@ std::vector<Point> gridSubsample(const std::vector<Point>& points, double voxel_
   occupied.reserve(points.size() / 2 + 16);
   std::vector<Point> out;
   out.reserve(points.size() / 4 + 16);
+  constexpr float kLimit = static_cast<float>(1 << 20) - 2.f;
   for (const Point& p : points) {
+    const float ax = std::abs(p.x * static_cast<float>(inv)), ay = std::abs(p.y * static_cast<float>(inv)),
+                az = std::abs(p.z * static_cast<float>(inv));
+    if (!(ax < kLimit && ay < kLimit && az < kLimit)) continue;  // also drops NaN; keeps the casts defined
     if (occupied.insert(packVoxel(p.x, p.y, p.z, inv)).second) out.push_back(p);
   }
   if (max_count > 0 && out.size() > max_count) {

@@ -14,6 +14,12 @@ uint64_t pack(int64_t ix, int64_t iy, int64_t iz) {
          ((static_cast<uint64_t>(iy + kOffset) & kMask) << 21) | (static_cast<uint64_t>(iz + kOffset) & kMask);
 }
 
+// Inside the +-2^20 voxel range of the key (also excludes NaN/inf): the float-to-integer casts below stay defined.
+bool inRange(const Eigen::Vector3d& p, double inv_size) {
+  constexpr double kLimit = static_cast<double>(kOffset) - 2.0;
+  return (p * inv_size).cwiseAbs().maxCoeff() < kLimit;
+}
+
 }  // namespace
 
 VoxelMap::VoxelMap(const VoxelMapConfig& cfg) : cfg_(cfg), inv_size_(1.0 / cfg.voxel_size_m) {
@@ -30,7 +36,7 @@ void VoxelMap::addPoints(const std::vector<Eigen::Vector3d>& points_w) {
   const double min2 = cfg_.min_point_spacing_m * cfg_.min_point_spacing_m;
   const auto cap = static_cast<std::size_t>(std::max(cfg_.max_points_per_voxel, 1));
   for (const Eigen::Vector3d& p : points_w) {
-    if (!p.allFinite()) continue;
+    if (!inRange(p, inv_size_)) continue;
     Voxel& v = voxels_[keyOf(p)];
     if (v.points.size() >= cap) continue;
     bool too_close = false;
@@ -62,7 +68,7 @@ void VoxelMap::removeFarVoxels(const Eigen::Vector3d& position_w) {
 std::size_t VoxelMap::nearest(const Eigen::Vector3d& query_w, std::size_t k,
                               std::vector<Eigen::Vector3d>* out) const {
   out->clear();
-  if (k == 0 || !query_w.allFinite()) return 0;
+  if (k == 0 || !inRange(query_w, inv_size_)) return 0;
   // Bounded max-heap of (squared distance, point) on the stack-sized scratch; k is small (20).
   thread_local std::vector<std::pair<double, const Eigen::Vector3d*>> heap;
   heap.clear();

@@ -58,6 +58,8 @@ TEST(Preprocessing, GridSubsampleHonoursTheCap) {
   ASSERT_EQ(capped.size(), 10u);
   EXPECT_FLOAT_EQ(capped[1].x, 20.f);  // evenly spread, not the first ten
   EXPECT_EQ(gridSubsample(pts, 5.0, 0).size(), 40u);
+  pts.push_back(pt(3e38f, 0, 0));  // finite but beyond any voxel index: dropped, never a UB cast
+  EXPECT_EQ(gridSubsample(pts, 0.01, 0).size(), 100u);
 }
 
 }  // namespace

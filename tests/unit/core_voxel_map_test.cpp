@@ -60,7 +60,9 @@ TEST(VoxelMap, RemovesFarVoxels) {
   cfg.max_distance_m = 10.0;
   VoxelMap map(cfg);
   map.addPoints({Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(20, 0, 0), Eigen::Vector3d(0, -30, 0)});
-  map.addPoints({Eigen::Vector3d(NAN, 0, 0)});
+  map.addPoints({Eigen::Vector3d(NAN, 0, 0), Eigen::Vector3d(1e300, 0, 0), Eigen::Vector3d(0, -1e7, 0)});
+  std::vector<Eigen::Vector3d> out;
+  EXPECT_EQ(map.nearest(Eigen::Vector3d(0, 0, -1e200), 20, &out), 0u);
   EXPECT_EQ(map.numPoints(), 3u);
   map.removeFarVoxels(Eigen::Vector3d::Zero());
   EXPECT_EQ(map.numVoxels(), 1u);
