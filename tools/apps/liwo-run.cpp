@@ -9,12 +9,14 @@
 #include <chrono>
 #include <cstdio>
 #include <exception>
+#include <filesystem>
 #include <fstream>
 #include <string>
 
 #include "liwo/core/estimator.hpp"
 #include "liwo/tools/estimator_config_yaml.hpp"
 #include "liwo/tools/kitti.hpp"
+#include "liwo/tools/recording_reader.hpp"
 
 namespace {
 
@@ -32,6 +34,70 @@ void progress(std::size_t done, std::size_t total, const liwo::SweepResult& r) {
                std::string(liwo::statusName(r.status)).c_str(), 1e-6 * static_cast<double>(r.report.total_ns));
   std::fflush(stderr);
 }
+
+// The trajectory and timing files, written sweep by sweep, and the progress line.
+class RunOutput {
+ public:
+  RunOutput(const std::string& output, const std::string& timing, const std::string& input, liwo::Mode mode)
+      : output_(output), traj_(output), tty_(isatty(STDERR_FILENO) != 0) {
+    if (!traj_) throw std::runtime_error(output + ": cannot open for writing");
+    if (!timing.empty()) {
+      csv_.open(timing);
+      if (!csv_) throw std::runtime_error(timing + ": cannot open for writing");
+      csv_ << "t,total_ms,preprocess_ms,associate_ms,solve_ms,map_update_ms,accepted,status,residuals,"
+              "outer_iterations,solver_iterations,degeneracy,final_cost,budget_exceeded\n";
+    }
+    traj_ << "# liwo-run " << liwo::modeName(mode) << " on " << input << ": t x y z qx qy qz qw\n";
+  }
+
+  void add(const liwo::Sweep& sweep, const liwo::SweepResult& r, const std::string& what, std::size_t total) {
+    ++done_;
+    const double t_s = 1e-9 * static_cast<double>(sweep.t_end_ns);
+    const auto ms = [](int64_t ns) { return 1e-6 * static_cast<double>(ns); };
+    if (r.accepted) {
+      ++accepted_;
+      const liwo::NavState& x = r.state.end;
+      traj_ << fmt::format("{:.9f} {:.9f} {:.9f} {:.9f} {:.9f} {:.9f} {:.9f} {:.9f}\n", t_s, x.p.x(), x.p.y(),
+                           x.p.z(), x.q.x(), x.q.y(), x.q.z(), x.q.w());
+    } else if (r.reason != liwo::SweepRejectReason::kWaitingForInit) {
+      fmt::print(stderr, "{}liwo-run: {} rejected: {}\n", tty_ ? "\n" : "", what,
+                 liwo::rejectReasonName(r.reason));
+    }
+    if (csv_.is_open()) {
+      const liwo::SweepReport& p = r.report;
+      csv_ << fmt::format("{:.9f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{},{},{},{},{},{:.3f},{:.6g},{}\n", t_s,
+                          ms(p.total_ns), ms(p.preprocess_ns), ms(p.associate_ns), ms(p.solve_ns),
+                          ms(p.map_update_ns), r.accepted ? 1 : 0, liwo::statusName(r.status), p.residuals,
+                          p.outer_iterations, p.solver_iterations, p.degeneracy_min_eigenvalue, p.final_cost,
+                          p.budget_exceeded ? 1 : 0);
+    }
+    if (tty_) {
+      if (total > 0) {
+        progress(done_, total, r);
+      } else {
+        std::fprintf(stderr, "\r%zu sweeps  %-12s %6.1f ms", done_,
+                     std::string(liwo::statusName(r.status)).c_str(),
+                     1e-6 * static_cast<double>(r.report.total_ns));
+        std::fflush(stderr);
+      }
+    }
+  }
+
+  void finish(const liwo::EstimatorCounters& c) {
+    if (tty_) std::fprintf(stderr, "\n");
+    traj_.flush();
+    if (!traj_) throw std::runtime_error(output_ + ": write failed");
+    fmt::print(stderr, "liwo-run: {} of {} sweeps estimated ({} rejected, {} degraded, {} over budget) -> {}\n",
+               accepted_, done_, c.sweeps_rejected, c.degraded_sweeps, c.budget_stops, output_);
+    if (accepted_ == 0) throw std::runtime_error("no sweep could be estimated");
+  }
+
+ private:
+  std::string output_;
+  std::ofstream traj_, csv_;
+  bool tty_;
+  std::size_t done_ = 0, accepted_ = 0;
+};
 
 }  // namespace
 
@@ -60,66 +126,60 @@ int main(int argc, char** argv) {
   if (format == "auto") {
     if (liwo::tools::isKittiSequence(input)) {
       format = "kitti";
+    } else if (std::filesystem::exists(std::filesystem::path(input) / "manifest.yaml") ||
+               std::filesystem::path(input).filename() == "manifest.yaml") {
+      format = "recording";
     } else {
       fmt::print(stderr,
-                 "liwo-run: cannot tell the format of '{}' (supported now: a KITTI sequence folder with "
-                 "velodyne/*.bin); pass --format\n",
+                 "liwo-run: cannot tell the format of '{}' (a KITTI sequence folder with velodyne/*.bin, or a "
+                 "recording folder with manifest.yaml); pass --format\n",
                  input);
       return 2;
     }
   }
-  if (format != "kitti") {
-    fmt::print(stderr, "liwo-run: format '{}' is not yet supported (supported: kitti)\n", format);
+  if (format != "kitti" && format != "recording") {
+    fmt::print(stderr, "liwo-run: format '{}' is not yet supported (supported: kitti, recording)\n", format);
     return 2;
   }
 
   try {
-    const liwo::tools::KittiSequence seq = liwo::tools::openKitti(input);
-    if (seq.scans.empty()) throw std::runtime_error(input + ": no scans");
-    std::ofstream traj(output);
-    if (!traj) throw std::runtime_error(output + ": cannot open for writing");
-    std::ofstream csv;
-    if (!timing.empty()) {
-      csv.open(timing);
-      if (!csv) throw std::runtime_error(timing + ": cannot open for writing");
-      csv << "t,total_ms,preprocess_ms,associate_ms,solve_ms,map_update_ms,accepted,status,residuals,"
-             "outer_iterations,solver_iterations,degeneracy,final_cost,budget_exceeded\n";
-    }
-    traj << "# liwo-run " << liwo::modeName(cfg.mode) << " on " << input << ": t x y z qx qy qz qw\n";
-    liwo::Estimator est(cfg, steadyNowNs);
-    const bool tty = isatty(STDERR_FILENO) != 0;
-    std::size_t accepted = 0;
-    for (std::size_t k = 0; k < seq.scans.size(); ++k) {
-      const liwo::Sweep sweep = liwo::tools::readKittiScan(seq.scans[k], seq.t_ns[k], k);
-      const liwo::SweepResult r = est.processSweep(sweep);
-      const double t_s = 1e-9 * static_cast<double>(sweep.t_end_ns);
-      const auto ms = [](int64_t ns) { return 1e-6 * static_cast<double>(ns); };
-      if (r.accepted) {
-        ++accepted;
-        const liwo::NavState& x = r.state.end;
-        traj << fmt::format("{:.9f} {:.9f} {:.9f} {:.9f} {:.9f} {:.9f} {:.9f} {:.9f}\n", t_s, x.p.x(), x.p.y(),
-                            x.p.z(), x.q.x(), x.q.y(), x.q.z(), x.q.w());
-      } else {
-        fmt::print(stderr, "{}liwo-run: scan {} rejected: {}\n", tty ? "\n" : "", seq.scans[k].filename().string(),
-                   liwo::rejectReasonName(r.reason));
+    RunOutput out(output, timing, input, cfg.mode);
+    if (format == "kitti") {
+      const liwo::tools::KittiSequence seq = liwo::tools::openKitti(input);
+      if (seq.scans.empty()) throw std::runtime_error(input + ": no scans");
+      liwo::Estimator est(cfg, steadyNowNs);
+      for (std::size_t k = 0; k < seq.scans.size(); ++k) {
+        const liwo::Sweep sweep = liwo::tools::readKittiScan(seq.scans[k], seq.t_ns[k], k);
+        out.add(sweep, est.processSweep(sweep), seq.scans[k].filename().string(), seq.scans.size());
       }
-      if (csv.is_open()) {
-        const liwo::SweepReport& p = r.report;
-        csv << fmt::format("{:.9f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{},{},{},{},{},{:.3f},{:.6g},{}\n", t_s,
-                           ms(p.total_ns), ms(p.preprocess_ns), ms(p.associate_ns), ms(p.solve_ns),
-                           ms(p.map_update_ns), r.accepted ? 1 : 0, liwo::statusName(r.status), p.residuals,
-                           p.outer_iterations, p.solver_iterations, p.degeneracy_min_eigenvalue, p.final_cost,
-                           p.budget_exceeded ? 1 : 0);
+      out.finish(est.counters());
+    } else {
+      liwo::RecordingReader rec(input);
+      // The recording says where its sensors sit and which way gravity points; the config keeps the rest.
+      cfg.extrinsics = liwo::recordingExtrinsics(rec.manifest());
+      liwo::Estimator est(cfg, steadyNowNs);
+      const auto& imu = rec.imu();
+      const auto& wheel = rec.wheel();
+      std::size_t next_imu = 0, next_wheel = 0;
+      liwo::Sweep sweep;
+      while (rec.nextSweep(sweep)) {
+        // Everything measured up to the sweep's end (plus one sample beyond, so it is bracketed) goes in first,
+        // as liwod does once its IMU/wheel queues cover the sweep.
+        while (next_imu < imu.size() && (next_imu == 0 || imu[next_imu - 1].t_ns <= sweep.t_end_ns))
+          est.addImu(imu[next_imu++]);
+        while (next_wheel < wheel.size() && (next_wheel == 0 || wheel[next_wheel - 1].t_ns <= sweep.t_end_ns))
+          est.addWheel(wheel[next_wheel++]);
+        out.add(sweep, est.processSweep(sweep), fmt::format("sweep {}", sweep.seq), 0);
       }
-      if (tty) progress(k + 1, seq.scans.size(), r);
+      const auto& st = rec.stats();
+      fmt::print(stderr,
+                 "liwo-run: recording: {} IMU samples ({} malformed, {} lost), {} wheel samples ({} rejected), "
+                 "{} lidar packets ({} complete + {} partial sweeps)\n",
+                 imu.size(), st.imu.malformed, st.imu.lost, wheel.size(),
+                 st.wheel.checksum_errors + st.wheel.time_backwards + st.wheel.absurd_jumps, st.lidar.packets,
+                 st.sweeps.complete, st.sweeps.partial);
+      out.finish(est.counters());
     }
-    if (tty) std::fprintf(stderr, "\n");
-    traj.flush();
-    if (!traj) throw std::runtime_error(output + ": write failed");
-    const liwo::EstimatorCounters& c = est.counters();
-    fmt::print(stderr, "liwo-run: {} of {} sweeps estimated ({} rejected, {} degraded, {} over budget) -> {}\n",
-               accepted, seq.scans.size(), c.sweeps_rejected, c.degraded_sweeps, c.budget_stops, output);
-    if (accepted == 0) throw std::runtime_error("no sweep could be estimated");
   } catch (const std::exception& e) {
     fmt::print(stderr, "liwo-run: error: {}\n", e.what());
     return 1;
