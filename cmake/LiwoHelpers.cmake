@@ -6,6 +6,12 @@ install(TARGETS liwo_warnings EXPORT liwoTargets)
 
 if(LIWO_SANITIZE)
   add_compile_options(-fsanitize=${LIWO_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  # g++ 12's flow-based warnings give false positives on sanitizer-instrumented code (e.g. a memset bound of
+  # 2^64-61 inside vector::resize); they stay visible as warnings, errors only in the normal builds.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options(-Wno-error=stringop-overflow -Wno-error=array-bounds -Wno-error=restrict
+                        -Wno-error=maybe-uninitialized -Wno-error=stringop-overread -Wno-error=free-nonheap-object)
+  endif()
   add_link_options(-fsanitize=${LIWO_SANITIZE})
 endif()
 
