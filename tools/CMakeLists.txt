@@ -11,6 +11,8 @@ foreach(app ${apps})
   get_filename_component(name ${app} NAME_WE)
   add_executable(${name} ${app})
   target_link_libraries(${name} PRIVATE ${tools_lib} liwo_core liwo_drivers liwo_warnings CLI11::CLI11 fmt::fmt)
+  # Where the source tree's config/ is, for tools run from the build tree (DBC, scenes).
+  target_compile_definitions(${name} PRIVATE LIWO_SOURCE_CONFIG_DIR="${PROJECT_SOURCE_DIR}/config")
   if(TARGET liwo_daemon)
     target_link_libraries(${name} PRIVATE liwo_daemon)
   endif()

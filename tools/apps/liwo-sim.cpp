@@ -26,7 +26,8 @@ fs::path findDbc(const std::string& given, const char* argv0) {
   (void)argv0;
   dirs.emplace_back("/etc/liwo/dbc");
   dirs.emplace_back("/usr/local/etc/liwo/dbc");
-  dirs.push_back(fs::path(__FILE__).parent_path().parent_path().parent_path() / "config/dbc");
+  // Not __FILE__: ccache (CCACHE_BASEDIR) makes it relative to the build folder.
+  dirs.push_back(fs::path(LIWO_SOURCE_CONFIG_DIR) / "dbc");
   for (const auto& d : dirs)
     if (fs::exists(d / "liwo_wheel.dbc")) return d / "liwo_wheel.dbc";
   throw std::runtime_error("liwo_wheel.dbc not found (pass --dbc or set LIWO_CONFIG_DIR)");
