@@ -112,6 +112,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"lidar", "lio", "liwo"}));
   app.add_option("--output", output, "TUM trajectory to write (t x y z qx qy qz qw, t = sweep end)")->required();
   app.add_option("--timing", timing, "Per-sweep timing CSV to write");
+  std::string gt_output;
+  app.add_option("--gt-output", gt_output, "KITTI: write the sequence's ground truth (velodyne frame) as TUM");
   CLI11_PARSE(app, argc, argv);
 
   liwo::EstimatorConfig cfg;
@@ -153,6 +155,20 @@ int main(int argc, char** argv) {
         out.add(sweep, est.processSweep(sweep), seq.scans[k].filename().string(), seq.scans.size());
       }
       out.finish(est.counters());
+      if (!gt_output.empty()) {
+        if (seq.gt_velo.size() != seq.scans.size())
+          throw std::runtime_error(input + ": no poses.txt for --gt-output");
+        std::ofstream gt(gt_output);
+        gt << "# KITTI ground truth of the velodyne in its first frame: t x y z qx qy qz qw\n";
+        for (std::size_t k = 0; k < seq.gt_velo.size(); ++k) {
+          const Eigen::Quaterniond q(seq.gt_velo[k].linear());
+          const Eigen::Vector3d p = seq.gt_velo[k].translation();
+          gt << fmt::format("{:.9f} {:.9f} {:.9f} {:.9f} {:.9f} {:.9f} {:.9f} {:.9f}\n",
+                            1e-9 * static_cast<double>(seq.t_ns[k]), p.x(), p.y(), p.z(), q.x(), q.y(), q.z(),
+                            q.w());
+        }
+        if (!gt) throw std::runtime_error(gt_output + ": write failed");
+      }
     } else {
       liwo::RecordingReader rec(input);
       // The recording says where its sensors sit and which way gravity points; the config keeps the rest.
