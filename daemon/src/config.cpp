@@ -507,18 +507,6 @@ const ThreadConfig& ThreadsConfig::of(std::string_view name) const {
   return it == by_name.end() ? kDefault : it->second;
 }
 
-std::string_view modeName(Mode mode) {
-  switch (mode) {
-    case Mode::kLidar:
-      return "lidar";
-    case Mode::kLio:
-      return "lio";
-    case Mode::kLiwo:
-      return "liwo";
-  }
-  return "?";
-}
-
 std::string_view returnModeName(ReturnMode mode) {
   switch (mode) {
     case ReturnMode::kStrongest:

@@ -11,9 +11,12 @@
 #include <string_view>
 #include <vector>
 
+#include "liwo/core/mode.hpp"
+
 namespace liwo::daemon {
 
-enum class Mode { kLidar, kLio, kLiwo };  // LiDAR only, LiDAR+IMU, LiDAR+IMU+wheel
+using liwo::Mode;  // the estimator's mode switch (core/mode.hpp), with its modeName/parseMode
+using liwo::modeName;
 enum class ReturnMode { kStrongest, kLast, kDual };
 enum class WheelKind { kPulse, kSpeed };  // CAN carries tick counters or wheel speeds
 
@@ -118,7 +121,6 @@ ConfigResult parseConfig(std::string_view yaml_text, const std::filesystem::path
 // Reads and parses a file (an unreadable file is reported as an error). Never throws.
 ConfigResult loadConfig(const std::filesystem::path& file);
 
-std::string_view modeName(Mode mode);
 std::string_view returnModeName(ReturnMode mode);
 
 }  // namespace liwo::daemon
