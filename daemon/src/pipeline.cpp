@@ -8,7 +8,8 @@
 namespace liwo::daemon {
 
 void SweepInlet::commit(SweepSlot* slot) {
-  if (slot->received_ns == 0) slot->received_ns = monotonicNs();
+  slot->assembled_ns = monotonicNs();
+  if (slot->received_ns == 0) slot->received_ns = slot->assembled_ns;
   Counters::bump(counters_.sweeps_received);
   channel_.commit(slot);
 }

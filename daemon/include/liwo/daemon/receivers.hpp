@@ -1,0 +1,84 @@
+#pragma once
+// The sensor receivers of liwod: one object per sensor, each driving its socket from the drivers library and
+// filling its pipeline inlet. Constructors open the sockets (so a wrong port or a missing CAN interface fails
+// at start, before READY=1); run() is the thread body and returns within ~100 ms of a stop request.
+//
+// Time: every sample leaves a receiver on one clock, the estimator's. When the mode uses the IMU that is the
+// IMU's own sensor clock: the IMU receiver measures how the host's CLOCK_REALTIME maps onto it (SensorClock) and
+// the LiDAR and CAN receivers, whose stamps are host receive times (CAN) or microseconds past the hour resolved
+// against host time (Velodyne), convert through it. In lidar mode the clock is CLOCK_REALTIME. The configured
+// sensors.<name>.time_offset_ns is added on top.
+#include <atomic>
+#include <cstdint>
+#include <liwo/daemon/config.hpp>
+#include <liwo/daemon/pipeline.hpp>
+#include <memory>
+#include <stop_token>
+
+namespace liwo::daemon {
+
+// host CLOCK_REALTIME -> estimator clock. Written by the IMU receiver thread, read by the others (lock-free).
+class SensorClock {
+ public:
+  // The IMU receiver reports each sample: sensor time and kernel receive time (CLOCK_REALTIME) of its datagram.
+  // The offset follows the smallest transport delay seen over a sliding window, so queueing jitter does not
+  // move it, and a sensor clock jump (|change| > 1 s) re-anchors at once (counted).
+  void observe(int64_t sensor_t_ns, int64_t host_rx_ns);
+  bool known() const { return known_.load(std::memory_order_acquire); }
+  // host time on the estimator clock; identity while unknown (or in lidar mode, where nobody observes).
+  int64_t toSensor(int64_t host_ns) const { return host_ns + offset_ns_.load(std::memory_order_acquire); }
+  int64_t offsetNs() const { return offset_ns_.load(std::memory_order_acquire); }
+  uint64_t jumps() const { return jumps_.load(std::memory_order_relaxed); }
+
+ private:
+  std::atomic<int64_t> offset_ns_{0};
+  std::atomic<bool> known_{false};
+  std::atomic<uint64_t> jumps_{0};
+  // IMU-thread-only window state.
+  int64_t window_start_ns_ = 0;
+  int64_t window_best_ns_ = 0;
+  bool window_open_ = false;
+};
+
+// Velodyne data packets on UDP -> PacketDecoder -> SweepAssembler -> SweepInlet (sweep copied into the
+// preallocated slot; first/last packet stamps on CLOCK_MONOTONIC for the latency report).
+class LidarReceiver {
+ public:
+  // Throws std::runtime_error naming the config key and the address on a socket failure.
+  LidarReceiver(const Config& cfg, const SensorClock& clock);
+  ~LidarReceiver();
+  void run(std::stop_token st, SweepInlet& inlet);
+  uint16_t port() const;  // the bound UDP port
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// IMU datagrams v1 on UDP -> ImuStream (CRC, gaps, duplicates, reorders counted) -> SampleInlet.
+class ImuReceiver {
+ public:
+  ImuReceiver(const Config& cfg, SensorClock& clock);
+  ~ImuReceiver();
+  void run(std::stop_token st, SampleInlet<ImuSample>& inlet);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// SocketCAN frames -> WheelDecoder (DBC) -> SampleInlet. Survives the interface going down and up (bus-off,
+// ip link down) by reconnecting; error frames are counted and logged (rate-limited).
+class WheelReceiver {
+ public:
+  // Throws std::runtime_error naming sensors.can.iface (no such interface, kernel without CAN) or the DBC.
+  WheelReceiver(const Config& cfg, const SensorClock& clock);
+  ~WheelReceiver();
+  void run(std::stop_token st, SampleInlet<WheelSample>& inlet);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace liwo::daemon
