@@ -12,12 +12,16 @@ sensors:
     return_mode: strongest
     cut_azimuth_deg: 180.0
     slices: 2
+    time_offset_ns: 0
   imu:
     port: 10111
+    bind_address: 0.0.0.0
     allowed_source: 192.168.2.202
+    time_offset_ns: 0
   can:
     iface: can0
     dbc: dbc/_toyota_2017.dbc
+    time_offset_ns: 0             # added to the CAN frames' receive times
     wheel:
       kind: speed                 # speed (signals in km/h or m/s) | pulse (tick counters)
       left: {message: WHEEL_SPEEDS, signal: WHEEL_SPEED_RL}
@@ -36,6 +40,13 @@ extrinsics:
 
 noise:
   wheel_speed_noise_mps: 0.05
+
+sync:
+  max_wait_ms: 30                # a sweep waits at most this long for IMU/wheel data covering its end
+
+# estimator:                     # optional: liwo-run's estimator keys (config/kitti.yaml) except mode/extrinsics
+#   preprocess: {voxel_size_m: 0.5, max_keypoints: 1500}
+#   solver: {time_budget_s: 0.085}  # default: deadline_ms minus 15 ms
 
 dds:
   domain: 1

@@ -13,9 +13,12 @@ sensors:
     return_mode: strongest       # strongest | last | dual
     cut_azimuth_deg: 0.0         # a rotation ends when the azimuth crosses this
     slices: 1                    # sub-sweeps per rotation
+    time_offset_ns: 0            # added to the LiDAR's times (after conversion to the IMU clock)
   imu:
     port: 10110
+    bind_address: 0.0.0.0
     allowed_source: 192.168.1.202
+    time_offset_ns: 0            # added to the IMU's own times
 
 extrinsics:
   T_imu_lidar:                   # maps LiDAR points into the IMU frame
@@ -28,6 +31,13 @@ noise:
   acc_bias_random_walk: 3.0e-3   # m/s^3/sqrt(Hz)
   gyro_bias_random_walk: 2.0e-5  # rad/s^2/sqrt(Hz)
   lidar_point_noise_m: 0.05
+
+sync:
+  max_wait_ms: 30                # a sweep waits at most this long for IMU/wheel data covering its end
+
+# estimator:                     # optional: liwo-run's estimator keys (config/kitti.yaml) except mode/extrinsics
+#   preprocess: {voxel_size_m: 0.5, max_keypoints: 1500}
+#   solver: {time_budget_s: 0.085}  # default: deadline_ms minus 15 ms
 
 dds:
   domain: 0

@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "config_dbc_scan.hpp"
+#include "config_estimator.hpp"
 
 namespace liwo::daemon {
 namespace {
@@ -51,6 +52,7 @@ class Reader {
       : errors_(errors), base_dir_(std::move(base_dir)) {}
 
   void error(const std::string& key, std::string problem) { errors_.push_back({key, std::move(problem)}); }
+  void readEstimator(const YAML::Node& root, Config& c) { readEstimatorSection(root, c, errors_); }
 
   static std::string join(const std::string& parent, std::string_view name) {
     return parent.empty() ? std::string(name) : parent + "." + std::string(name);
@@ -232,9 +234,16 @@ class Reader {
   std::filesystem::path base_dir_;
 };
 
+// A per-sensor clock offset; more than a minute is a unit mistake (seconds or microseconds given as ns?).
+void readTimeOffset(Reader& r, const YAML::Node& n, const std::string& key, int64_t& out) {
+  constexpr long long kMaxNs = 60'000'000'000LL;
+  r.readIntAs(n, key, "time_offset_ns", -kMaxNs, kMaxNs, out);
+}
+
 void readLidar(Reader& r, const YAML::Node& n, const std::string& key, LidarConfig& c) {
   if (!r.checkMap(n, key,
-                  {"model", "bind_address", "port", "allowed_source", "return_mode", "cut_azimuth_deg", "slices"}))
+                  {"model", "bind_address", "port", "allowed_source", "return_mode", "cut_azimuth_deg", "slices",
+                   "time_offset_ns"}))
     return;
   std::string model;
   if (r.readString(n, key, "model", model, true)) {
@@ -259,13 +268,16 @@ void readLidar(Reader& r, const YAML::Node& n, const std::string& key, LidarConf
       c.cut_azimuth_deg = cut;
   }
   r.readIntAs(n, key, "slices", 1, 16, c.slices);
+  readTimeOffset(r, n, key, c.time_offset_ns);
 }
 
 void readImu(Reader& r, const YAML::Node& n, const std::string& key, ImuConfig& c) {
   c.enabled = true;
-  if (!r.checkMap(n, key, {"port", "allowed_source"})) return;
+  if (!r.checkMap(n, key, {"port", "bind_address", "allowed_source", "time_offset_ns"})) return;
   r.readIntAs(n, key, "port", 1, 65535, c.port, true);
+  r.readIpv4(n, key, "bind_address", c.bind_address);
   r.readIpv4(n, key, "allowed_source", c.allowed_source);
+  readTimeOffset(r, n, key, c.time_offset_ns);
 }
 
 void readSignal(Reader& r, const YAML::Node& map, const std::string& key, std::string_view name, WheelSignal& s) {
@@ -279,7 +291,8 @@ void readSignal(Reader& r, const YAML::Node& map, const std::string& key, std::s
 
 void readCan(Reader& r, const YAML::Node& n, const std::string& key, CanConfig& c) {
   c.enabled = true;
-  if (!r.checkMap(n, key, {"iface", "dbc", "wheel"})) return;
+  if (!r.checkMap(n, key, {"iface", "dbc", "time_offset_ns", "wheel"})) return;
+  readTimeOffset(r, n, key, c.time_offset_ns);
   if (r.readString(n, key, "iface", c.iface) && c.iface.size() >= 16)
     r.error(key + ".iface", "interface names are at most 15 characters");
   if (r.readPath(n, key, "dbc", c.dbc, true)) {
@@ -292,13 +305,20 @@ void readCan(Reader& r, const YAML::Node& n, const std::string& key, CanConfig& 
   const YAML::Node w = r.child(n, key, "wheel", true);
   if (!w.IsDefined()) return;
   const std::string wk = key + ".wheel";
-  if (!r.checkMap(
-          w, wk,
-          {"kind", "left", "right", "ticks_per_rev", "diameter_left_m", "diameter_right_m", "track_width_m"}))
+  if (!r.checkMap(w, wk,
+                  {"kind", "left", "right", "counter", "checksum", "checksum_kind", "ticks_per_rev",
+                   "diameter_left_m", "diameter_right_m", "track_width_m"}))
     return;
   r.readEnum<WheelKind>(w, wk, "kind", {{"pulse", WheelKind::kPulse}, {"speed", WheelKind::kSpeed}}, c.kind, true);
   readSignal(r, w, wk, "left", c.left);
   readSignal(r, w, wk, "right", c.right);
+  r.readString(w, wk, "counter", c.counter);
+  r.readString(w, wk, "checksum", c.checksum);
+  r.readEnum<ChecksumKind>(w, wk, "checksum_kind",
+                           {{"none", ChecksumKind::kNone}, {"liwo_sum8", ChecksumKind::kLiwoSum8}},
+                           c.checksum_kind);
+  if (c.checksum_kind != ChecksumKind::kNone && c.checksum.empty() && w["checksum_kind"].IsDefined())
+    r.error(wk + ".checksum_kind", "needs a checksum signal (sensors.can.wheel.checksum)");
   if (c.kind == WheelKind::kPulse)
     r.readDouble(w, wk, "ticks_per_rev", 1.0, 100000.0, c.ticks_per_rev, true);
   else if (w["ticks_per_rev"].IsDefined())
@@ -319,6 +339,14 @@ void readCan(Reader& r, const YAML::Node& n, const std::string& key, CanConfig& 
         r.error(sk + ".message", "message '" + s->message + "' not in " + c.dbc.filename().string());
       else if (it->second.count(s->signal) == 0)
         r.error(sk + ".signal", "signal '" + s->signal + "' not in message '" + s->message + "'");
+    }
+    // Counter and checksum travel in the left wheel's message.
+    const auto left = names.find(c.left.message);
+    for (const auto& [name, sig] :
+         {std::pair<const char*, const std::string*>{"counter", &c.counter}, {"checksum", &c.checksum}}) {
+      if (sig->empty() || left == names.end()) continue;
+      if (left->second.count(*sig) == 0)
+        r.error(wk + "." + name, "signal '" + *sig + "' not in message '" + c.left.message + "'");
     }
   }
 }
@@ -459,7 +487,8 @@ void readLogging(Reader& r, const YAML::Node& n, const std::string& key, Logging
 
 void readRoot(Reader& r, const YAML::Node& root, Config& c) {
   if (!r.checkMap(root, "",
-                  {"mode", "deadline_ms", "sensors", "extrinsics", "noise", "dds", "threads", "logging"}))
+                  {"mode", "deadline_ms", "sensors", "extrinsics", "noise", "sync", "estimator", "dds", "threads",
+                   "logging"}))
     return;
   r.readEnum<Mode>(root, "", "mode", {{"lidar", Mode::kLidar}, {"lio", Mode::kLio}, {"liwo", Mode::kLiwo}}, c.mode,
                    true);
@@ -479,6 +508,12 @@ void readRoot(Reader& r, const YAML::Node& root, Config& c) {
       readTransform(r, n, "extrinsics.T_imu_wheel", c.extrinsics.T_imu_wheel);
   }
   if (const auto n = root["noise"]; n.IsDefined()) readNoise(r, n, "noise", c.noise);
+  if (const auto n = root["sync"]; n.IsDefined() && r.checkMap(n, "sync", {"max_wait_ms"})) {
+    r.readIntAs(n, "sync", "max_wait_ms", 0, 1000, c.sync.max_wait_ms);
+    if (c.sync.max_wait_ms >= c.deadline_ms)
+      r.error("sync.max_wait_ms", "must be below deadline_ms (" + std::to_string(c.deadline_ms) +
+                                      " ms): a sweep waiting that long always misses its deadline");
+  }
   if (const auto n = root["dds"]; n.IsDefined()) readDds(r, n, "dds", c.dds);
   if (const auto n = root["threads"]; n.IsDefined()) readThreads(r, n, "threads", c.threads);
   if (const auto n = root["logging"]; n.IsDefined()) readLogging(r, n, "logging", c.logging);
@@ -497,6 +532,8 @@ void readRoot(Reader& r, const YAML::Node& root, Config& c) {
       r.error("extrinsics.T_imu_wheel", "missing (required by mode liwo)");
   }
   if (c.imu.enabled && c.imu.port == c.lidar.port) r.error("sensors.imu.port", "same as sensors.lidar.port");
+  // Last: it needs the final mode, extrinsics, noise and deadline.
+  r.readEstimator(root, c);
 }
 
 }  // namespace
@@ -505,6 +542,10 @@ const ThreadConfig& ThreadsConfig::of(std::string_view name) const {
   static const ThreadConfig kDefault;
   const auto it = by_name.find(name);
   return it == by_name.end() ? kDefault : it->second;
+}
+
+std::string_view checksumKindName(ChecksumKind kind) {
+  return kind == ChecksumKind::kLiwoSum8 ? "liwo_sum8" : "none";
 }
 
 std::string_view returnModeName(ReturnMode mode) {

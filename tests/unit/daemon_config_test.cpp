@@ -26,7 +26,8 @@ class DaemonConfigTest : public ::testing::Test {
     std::ofstream(dir_ / "car.dbc")
         << "VERSION \"\"\n\nBO_ 170 WHEEL_SPEEDS: 8 XXX\n"
            " SG_ WHEEL_SPEED_RL : 54|15@0+ (0.01,-67.67) [0|0] \"km/h\" XXX\n"
-           " SG_ WHEEL_SPEED_RR : 38|15@0+ (0.01,-67.67) [0|0] \"km/h\" XXX\n\n"
+           " SG_ WHEEL_SPEED_RR : 38|15@0+ (0.01,-67.67) [0|0] \"km/h\" XXX\n"
+           " SG_ COUNTER : 0|4@1+ (1,0) [0|15] \"\" XXX\n SG_ CHECKSUM : 56|8@1+ (1,0) [0|255] \"\" XXX\n\n"
            "BO_ 903 WHL_PUL11: 6 ABS\n SG_ WHL_PUL_RL : 16|8@1+ (0.5,0.0) [0|127] \"\" X\n"
            "\nCM_ SG_ 170 WHEEL_SPEED_RL \"rear left\";\n";
   }
@@ -315,6 +316,121 @@ TEST_F(DaemonConfigTest, BrokenFilesAreReportedNotThrown) {
 TEST_F(DaemonConfigTest, AllErrorsAreReportedAtOnce) {
   const ConfigResult r = parse("mode: slam\ndeadline_ms: -1\nsensors: {lidar: {model: X, port: 0}}\nfoo: 1\n");
   EXPECT_GE(r.errors.size(), 5u);
+}
+
+// Session 2 keys: clock offsets, IMU bind address, CAN counter/checksum, sync and the estimator section.
+TEST_F(DaemonConfigTest, TimeOffsetsBindAddressCounterAndChecksumAreRead) {
+  std::string text = kLiwo;
+  text.replace(text.find("slices: 4}"), 10, "slices: 4, time_offset_ns: -2500}");
+  text.replace(text.find("allowed_source: 10.0.0.202}"), 27,
+               "allowed_source: 10.0.0.202, bind_address: 127.0.0.1, time_offset_ns: 1000}");
+  text.replace(text.find("    dbc: car.dbc\n"), 17, "    dbc: car.dbc\n    time_offset_ns: 7\n");
+  text.replace(text.find("      diameter_left_m"), 0,
+               "      counter: COUNTER\n      checksum: CHECKSUM\n      checksum_kind: liwo_sum8\n");
+  text += "sync: {max_wait_ms: 20}\n";
+  const ConfigResult r = parse(text);
+  ASSERT_TRUE(r.ok()) << r.errors.front().str();
+  const auto& c = r.config;
+  EXPECT_EQ(c.lidar.time_offset_ns, -2500);
+  EXPECT_EQ(c.imu.time_offset_ns, 1000);
+  EXPECT_EQ(c.imu.bind_address, "127.0.0.1");
+  EXPECT_EQ(c.can.time_offset_ns, 7);
+  EXPECT_EQ(c.can.counter, "COUNTER");
+  EXPECT_EQ(c.can.checksum, "CHECKSUM");
+  EXPECT_EQ(c.can.checksum_kind, liwo::daemon::ChecksumKind::kLiwoSum8);
+  EXPECT_EQ(c.sync.max_wait_ms, 20);
+  // Defaults when absent.
+  const ConfigResult d = parse(kLio);
+  ASSERT_TRUE(d.ok());
+  EXPECT_EQ(d.config.imu.bind_address, "0.0.0.0");
+  EXPECT_EQ(d.config.sync.max_wait_ms, 30);
+  EXPECT_EQ(d.config.can.checksum_kind, liwo::daemon::ChecksumKind::kNone);
+}
+
+TEST_F(DaemonConfigTest, NewSensorKeysRejectBadValues) {
+  std::string off = kLio;
+  off.replace(off.find("port: 2368"), 10, "port: 2368, time_offset_ns: 1.5");
+  expectError(off, "sensors.lidar.time_offset_ns", "must be an integer");
+  std::string big = kLio;
+  big.replace(big.find("port: 10110"), 11, "port: 10110, time_offset_ns: 100000000000");
+  expectError(big, "sensors.imu.time_offset_ns", "must be in [-60000000000, 60000000000]");
+  std::string bind = kLio;
+  bind.replace(bind.find("port: 10110"), 11, "port: 10110, bind_address: localhost");
+  expectError(bind, "sensors.imu.bind_address", "IPv4");
+  std::string can_off = kLiwo;
+  can_off.replace(can_off.find("    dbc: car.dbc\n"), 17, "    dbc: car.dbc\n    time_offset_ns: x\n");
+  expectError(can_off, "sensors.can.time_offset_ns", "must be an integer");
+  const auto wheel = [&](const std::string& lines) {
+    std::string t = kLiwo;
+    t.replace(t.find("      diameter_left_m"), 0, lines);
+    return t;
+  };
+  expectError(wheel("      counter: CNT\n"), "sensors.can.wheel.counter", "not in message 'WHEEL_SPEEDS'");
+  expectError(wheel("      checksum: CRC\n"), "sensors.can.wheel.checksum", "not in message 'WHEEL_SPEEDS'");
+  expectError(wheel("      checksum: CHECKSUM\n      checksum_kind: crc8\n"), "sensors.can.wheel.checksum_kind",
+              "one of none, liwo_sum8");
+  expectError(wheel("      checksum_kind: liwo_sum8\n"), "sensors.can.wheel.checksum_kind",
+              "needs a checksum signal");
+  expectError(wheel("      counter: \"\"\n"), "sensors.can.wheel.counter", "must not be empty");
+}
+
+TEST_F(DaemonConfigTest, SyncWaitIsCheckedAgainstTheDeadline) {
+  expectError(kLio + "sync: {max_wait_ms: -1}\n", "sync.max_wait_ms", "[0, 1000]");
+  expectError(kLio + "sync: {max_wait_ms: 100}\n", "sync.max_wait_ms", "must be below deadline_ms (100 ms)");
+  expectError(kLio + "sync: {max_wait: 10}\n", "sync.max_wait", "did you mean 'max_wait_ms'?");
+  expectError(kLio + "sync: 5\n", "sync", "must be a mapping");
+}
+
+TEST_F(DaemonConfigTest, EstimatorSectionMapsOntoTheCoreConfig) {
+  const ConfigResult r = parse(kLiwo + R"(estimator:
+  preprocess: {voxel_size_m: 0.4, max_keypoints: 800}
+  solver: {max_outer_iterations: 3}
+)");
+  ASSERT_TRUE(r.ok()) << r.errors.front().str();
+  const liwo::EstimatorConfig& e = r.config.estimator;
+  EXPECT_DOUBLE_EQ(e.preprocess.voxel_size_m, 0.4);
+  EXPECT_EQ(e.preprocess.max_keypoints, 800u);
+  EXPECT_EQ(e.solver.max_outer_iterations, 3);
+  // Top-level keys are applied on top: mode, extrinsics, noise, and the budget from the 50 ms deadline.
+  EXPECT_EQ(e.mode, liwo::Mode::kLiwo);
+  EXPECT_NEAR(e.extrinsics.T_imu_lidar.translation().x(), 1.0, 1e-12);
+  EXPECT_NEAR(e.extrinsics.T_imu_wheel.translation().x(), -1.0, 1e-12);
+  EXPECT_DOUBLE_EQ(e.preintegration.noise.gyro_noise_density, 1e-3);
+  EXPECT_DOUBLE_EQ(e.preintegration.noise.wheel_speed_sigma_mps, 0.1);
+  EXPECT_DOUBLE_EQ(e.preintegration.noise.acc_noise_density, liwo::ImuWheelNoise{}.acc_noise_density);
+  EXPECT_EQ(e.solver.time_budget_ns, (50 - liwo::daemon::kSolverMarginMs) * 1'000'000LL);
+  EXPECT_NEAR(e.lidar.point_variance_m2, liwo::LidarResidualConfig{}.point_variance_m2, 1e-9);
+
+  // Without the section: core defaults plus the same mapping; a short deadline keeps a quarter as budget.
+  const ConfigResult d = parse(kLio + "deadline_ms: 16\nnoise: {lidar_point_noise_m: 0.1}\n");
+  ASSERT_TRUE(d.ok()) << d.errors.front().str();
+  EXPECT_EQ(d.config.estimator.mode, liwo::Mode::kLio);
+  EXPECT_EQ(d.config.estimator.solver.time_budget_ns, 4'000'000);
+  EXPECT_NEAR(d.config.estimator.lidar.point_variance_m2, 0.01, 1e-12);
+  EXPECT_EQ(d.config.estimator.preprocess.max_keypoints, liwo::PreprocessConfig{}.max_keypoints);
+
+  const ConfigResult b = parse(kLio + "estimator: {solver: {time_budget_s: 0.05}}\n");
+  ASSERT_TRUE(b.ok()) << b.errors.front().str();
+  EXPECT_EQ(b.config.estimator.solver.time_budget_ns, 50'000'000);
+}
+
+TEST_F(DaemonConfigTest, EstimatorSectionErrorsNameTheKey) {
+  expectError(kLio + "estimator: {mode: lidar}\n", "estimator.mode", "top-level 'mode'");
+  expectError(kLio + "estimator: {extrinsics: {T_imu_lidar: [0, 0, 0, 0, 0, 0, 1]}}\n", "estimator.extrinsics",
+              "not allowed here");
+  expectError(kLio + "estimator: {preprocess: {voxel_sise_m: 1}}\n", "estimator.preprocess.voxel_sise_m",
+              "unknown key");
+  expectError(kLio + "estimator: {lidar: {huber_m: -1}}\n", "estimator.lidar.huber_m", "must be >");
+  expectError(kLio + "estimator: {solver: {max_outer_iterations: many}}\n",
+              "estimator.solver.max_outer_iterations", "expected an integer");
+  expectError(kLio + "estimator: {preprocess: {min_range_m: 50, max_range_m: 10}}\n",
+              "estimator.preprocess.max_range_m", "must be > preprocess.min_range_m");
+  expectError(kLio + "estimator: {solver: {time_budget_s: 0.1}}\n", "estimator.solver.time_budget_s",
+              "must be below deadline_ms (100 ms)");
+  expectError(kLio + "estimator: [1, 2]\n", "estimator", "must be a mapping");
+  expectError(kLio + "estimator: {solver: 3}\n", "estimator.solver", "expected a mapping");
+  expectError(kLio + "noise: {lidar_point_noise_m: 0.1}\nestimator: {lidar: {point_variance_m2: 0.01}}\n",
+              "noise.lidar_point_noise_m", "give only one of them");
 }
 
 }  // namespace

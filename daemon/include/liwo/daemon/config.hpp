@@ -11,6 +11,7 @@
 #include <string_view>
 #include <vector>
 
+#include "liwo/core/estimator_config.hpp"
 #include "liwo/core/mode.hpp"
 
 namespace liwo::daemon {
@@ -18,7 +19,8 @@ namespace liwo::daemon {
 using liwo::Mode;  // the estimator's mode switch (core/mode.hpp), with its modeName/parseMode
 using liwo::modeName;
 enum class ReturnMode { kStrongest, kLast, kDual };
-enum class WheelKind { kPulse, kSpeed };  // CAN carries tick counters or wheel speeds
+enum class WheelKind { kPulse, kSpeed };       // CAN carries tick counters or wheel speeds
+enum class ChecksumKind { kNone, kLiwoSum8 };  // kLiwoSum8: liwo_wheel.dbc's 8-bit sum (docs/can.md)
 
 struct LidarConfig {
   std::string model = "VLP-16";
@@ -28,12 +30,15 @@ struct LidarConfig {
   ReturnMode return_mode = ReturnMode::kStrongest;
   double cut_azimuth_deg = 0.0;  // where one rotation ends and the next begins
   int slices = 1;                // sub-sweeps per rotation handed to the estimator
+  int64_t time_offset_ns = 0;    // added to the LiDAR's times after conversion to the estimator clock
 };
 
 struct ImuConfig {
   bool enabled = false;  // true when the file has a sensors.imu section
   uint16_t port = 0;
+  std::string bind_address = "0.0.0.0";
   std::string allowed_source;
+  int64_t time_offset_ns = 0;  // added to the IMU's own times
 };
 
 struct WheelSignal {
@@ -44,23 +49,33 @@ struct WheelSignal {
 struct CanConfig {
   bool enabled = false;  // true when the file has a sensors.can section
   std::string iface = "can0";
-  std::filesystem::path dbc;  // resolved against the config file's folder
+  std::filesystem::path dbc;   // resolved against the config file's folder
+  int64_t time_offset_ns = 0;  // added to the CAN frames' times after conversion to the estimator clock
   WheelKind kind = WheelKind::kSpeed;
   WheelSignal left;
   WheelSignal right;
+  std::string counter;   // optional message-counter signal in the left message; empty = none
+  std::string checksum;  // optional checksum signal in the left message; empty = none
+  ChecksumKind checksum_kind = ChecksumKind::kNone;
   double ticks_per_rev = 0.0;  // pulse kind only
   double diameter_left_m = 0.0;
   double diameter_right_m = 0.0;
   double track_width_m = 0.0;
 };
 
+// Defaults are the estimator's own (core ImuWheelNoise, LidarResidualConfig), so an absent key changes nothing.
 struct NoiseConfig {
-  double acc_noise_density = 2.0e-3;      // m/s^2/sqrt(Hz)
-  double gyro_noise_density = 1.7e-4;     // rad/s/sqrt(Hz)
-  double acc_bias_random_walk = 3.0e-3;   // m/s^3/sqrt(Hz)
-  double gyro_bias_random_walk = 2.0e-5;  // rad/s^2/sqrt(Hz)
-  double wheel_speed_noise_mps = 0.05;    // per wheel
-  double lidar_point_noise_m = 0.05;      // range noise used to weight point-to-plane residuals
+  double acc_noise_density = 2.0e-2;       // m/s^2/sqrt(Hz)
+  double gyro_noise_density = 2.0e-3;      // rad/s/sqrt(Hz)
+  double acc_bias_random_walk = 1.0e-3;    // m/s^3/sqrt(Hz)
+  double gyro_bias_random_walk = 1.0e-5;   // rad/s^2/sqrt(Hz)
+  double wheel_speed_noise_mps = 0.05;     // one wheel-velocity observation (forward axis)
+  double lidar_point_noise_m = 0.0316228;  // point-to-plane sigma; when given, its square replaces
+                                           // estimator.lidar.point_variance_m2
+};
+
+struct SyncConfig {
+  int max_wait_ms = 30;  // a sweep waits at most this long (after its last packet) for IMU/wheel data covering it
 };
 
 struct DdsConfig {
@@ -91,6 +106,10 @@ struct LoggingConfig {
   std::filesystem::path latency_csv;  // per-sweep latency stamps; empty = off
 };
 
+// The solver's time budget when estimator.solver.time_budget_s is not given: deadline_ms minus this margin
+// (receive, preprocessing outside the budget, publishing), at least a quarter of the deadline.
+inline constexpr int kSolverMarginMs = 15;
+
 struct Config {
   LidarConfig lidar;
   ImuConfig imu;
@@ -99,6 +118,10 @@ struct Config {
   NoiseConfig noise;
   Mode mode = Mode::kLio;
   int deadline_ms = 100;
+  SyncConfig sync;
+  // The core estimator's settings: the optional `estimator` section (liwo-run's YAML schema without mode and
+  // extrinsics) with mode, extrinsics, noise and the deadline-derived time budget applied on top.
+  EstimatorConfig estimator;
   DdsConfig dds;
   ThreadsConfig threads;
   LoggingConfig logging;
@@ -122,5 +145,6 @@ ConfigResult parseConfig(std::string_view yaml_text, const std::filesystem::path
 ConfigResult loadConfig(const std::filesystem::path& file);
 
 std::string_view returnModeName(ReturnMode mode);
+std::string_view checksumKindName(ChecksumKind kind);
 
 }  // namespace liwo::daemon
