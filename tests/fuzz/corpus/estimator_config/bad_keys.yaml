@@ -1,0 +1,3 @@
+solver:
+  time_budget_s: -1
+  bogus: 3

@@ -1,0 +1,42 @@
+# liwo-run on KITTI odometry (HDL-64E, 10 Hz, motion-compensated scans, no IMU/wheels): LiDAR-only.
+# Every key is optional; values shown are the tuned ones (units in the names).
+mode: lidar
+extrinsics:
+  T_imu_lidar: [0, 0, 0, 0, 0, 0, 1]   # x y z qx qy qz qw; KITTI has no IMU here, so the "IMU" is the LiDAR
+preprocess:
+  voxel_size_m: 0.5        # paper Sec. IV-A.1
+  min_range_m: 3.0         # the ego car's roof and body
+  max_range_m: 100.0
+  point_stride: 1
+  keypoint_voxel_m: 1.5
+  max_keypoints: 1500
+map:
+  voxel_size_m: 1.0        # paper Sec. IV-D
+  max_points_per_voxel: 20
+  min_point_spacing_m: 0.1
+  max_distance_m: 150.0
+lidar:
+  neighbours: 20
+  min_neighbours: 6
+  max_plane_distance_m: 0.5
+  min_planarity: 0.05
+  planarity_power: 2.0
+  point_variance_m2: 0.001  # P_L of eq. (14)
+  huber_m: 0.1
+  min_residuals: 50
+solver:
+  max_outer_iterations: 6
+  max_solver_iterations: 4
+  converged_translation_m: 0.001
+  converged_rotation_rad: 0.0002
+  time_budget_s: 0          # 0 = unlimited (offline)
+  degenerate_min_eigenvalue: 5.0
+lidar_mode:
+  consistency_sigma_p_m: 0.01
+  consistency_sigma_q_rad: 0.002
+  cv_sigma_p_m: 1.0
+  cv_sigma_q_rad: 0.1
+guard:
+  max_sweep_duration_s: 1.0
+  max_time_gap_s: 1.0
+  min_points: 100
