@@ -1,0 +1,285 @@
+// liwo-latency: parsing liwod's latency CSV (exact header, errors with file:line), nearest-rank percentiles
+// against hand-computed values, per-stage and end-to-end statistics, deadline misses, outcomes, the JSON and
+// figures, and the command line with its machine-readable last line.
+#include <fmt/format.h>
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <numeric>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "liwo/tools/latency_report.hpp"
+#include "liwo/tools/line_parser.hpp"
+
+namespace liwo::latency {
+namespace {
+
+namespace fs = std::filesystem;
+
+// One CSV line from stage durations in microseconds; stamps start at base_ns. A duration < 0 leaves that stamp
+// and every later one at 0 (stage not reached).
+std::string row(uint64_t seq, int64_t base_ns, const std::vector<int64_t>& stage_us, int64_t cpu_ns,
+                const std::string& outcome) {
+  std::string s = fmt::format("{},{},28000,{}", seq, 1'700'000'000'000'000'000 + seq * 100'000'000, base_ns);
+  int64_t t = base_ns;
+  bool reached = true;
+  for (int64_t us : stage_us) {
+    reached = reached && us >= 0;
+    t += reached ? us * 1000 : 0;
+    s += fmt::format(",{}", reached ? t : 0);
+  }
+  return s + fmt::format(",{},{}\n", cpu_ns, outcome);
+}
+
+std::string header() {
+  return std::string(kCsvHeader) + "\n";
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// The message of the ParseError that parsing `text` throws ("" if none).
+std::string parseError(const std::string& text) {
+  try {
+    parseCsv(text, "run/lat.csv");
+  } catch (const text::ParseError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(LatencyPercentiles, NearestRankOnOneToTen) {
+  std::vector<double> v{7, 3, 10, 1, 5, 9, 2, 8, 6, 4};  // unsorted on purpose
+  const Percentiles p = percentiles(v);
+  EXPECT_EQ(p.count, 10u);
+  EXPECT_DOUBLE_EQ(p.p50, 5.0);   // rank ceil(5.0) = 5
+  EXPECT_DOUBLE_EQ(p.p90, 9.0);   // rank ceil(9.0) = 9, not 10
+  EXPECT_DOUBLE_EQ(p.p99, 10.0);  // rank ceil(9.9) = 10
+  EXPECT_DOUBLE_EQ(p.p99_9, 10.0);
+  EXPECT_DOUBLE_EQ(p.max, 10.0);
+}
+
+TEST(LatencyPercentiles, NearestRankOnOneToThousand) {
+  std::vector<double> v(1000);
+  std::iota(v.begin(), v.end(), 1.0);
+  std::shuffle(v.begin(), v.end(), std::mt19937(3));
+  const Percentiles p = percentiles(v);
+  EXPECT_DOUBLE_EQ(p.p50, 500.0);
+  EXPECT_DOUBLE_EQ(p.p90, 900.0);
+  EXPECT_DOUBLE_EQ(p.p99, 990.0);
+  EXPECT_DOUBLE_EQ(p.p99_9, 999.0);
+  EXPECT_DOUBLE_EQ(p.max, 1000.0);
+}
+
+TEST(LatencyPercentiles, SingleAndEmpty) {
+  const Percentiles one = percentiles({4.5});
+  EXPECT_DOUBLE_EQ(one.p50, 4.5);
+  EXPECT_DOUBLE_EQ(one.p99_9, 4.5);
+  const Percentiles none = percentiles({});
+  EXPECT_EQ(none.count, 0u);
+  EXPECT_TRUE(std::isnan(none.p50));
+  EXPECT_TRUE(std::isnan(none.max));
+}
+
+TEST(LatencyCsv, ParsesEveryColumn) {
+  const auto rows = parseCsv(header() + row(7, 5'000'000'000, {1000, 200, 50, 3000, 4000, 12000, 1500, 300},
+                                            9'000'000, "rejected:degenerate"),
+                             "x.csv");
+  ASSERT_EQ(rows.size(), 1u);
+  const SweepRow& r = rows[0];
+  EXPECT_EQ(r.line, 2u);
+  EXPECT_EQ(r.seq, 7u);
+  EXPECT_EQ(r.t_end_ns, 1'700'000'000'700'000'000);
+  EXPECT_EQ(r.points, 28000);
+  EXPECT_EQ(r.stamp_ns[kFirstPacket], 5'000'000'000);
+  EXPECT_EQ(r.stamp_ns[kLastPacket], 5'001'000'000);
+  EXPECT_EQ(r.stamp_ns[kPublished], 5'000'000'000 + 22'050'000);
+  EXPECT_EQ(r.cpu_ns, 9'000'000);
+  EXPECT_EQ(r.outcome, "rejected:degenerate");
+  EXPECT_EQ(stampColumn(kInputsReady), "inputs_ready_ns");
+}
+
+TEST(LatencyCsv, AcceptsWindowsLineEndsAndAHeaderOnlyFile) {
+  std::string crlf = header() + row(1, 1000, {1, 1, 1, 1, 1, 1, 1, 1}, 5, "published");
+  std::string with_cr;
+  for (char c : crlf) with_cr += c == '\n' ? std::string("\r\n") : std::string(1, c);
+  EXPECT_EQ(parseCsv(with_cr, "x.csv").size(), 1u);
+  EXPECT_TRUE(parseCsv(header(), "x.csv").empty());
+}
+
+TEST(LatencyCsv, MalformedLinesNameFileAndLine) {
+  const std::string good = row(1, 1000, {1, 1, 1, 1, 1, 1, 1, 1}, 5, "published");
+  EXPECT_NE(parseError("").find("run/lat.csv:1: empty file"), std::string::npos);
+  // liwod's previous CSV format is refused by its header.
+  EXPECT_NE(parseError("seq,received_ns,dequeued_ns,estimated_ns,published_ns,latency_ms\n1,2,3,4,5,6\n")
+                .find("run/lat.csv:1: not a liwod latency CSV"),
+            std::string::npos);
+  EXPECT_NE(parseError(header() + good + "1,2,3\n").find("run/lat.csv:3: expected 14 fields, got 3"),
+            std::string::npos);
+  EXPECT_NE(parseError(header() + good + good + "2,1,1,1,1,1,1,1,1,1,1,x1,1,published\n")
+                .find("run/lat.csv:4: column 'published_ns': expected a non-negative integer, got 'x1'"),
+            std::string::npos);
+  EXPECT_NE(
+      parseError(header() + "2,1,1,1,1,1,-5,1,1,1,1,1,1,published\n").find("run/lat.csv:2: column 'dequeued_ns'"),
+      std::string::npos);
+  EXPECT_NE(parseError(header() + "2,1,1,1,1,1,1,1,1,1,1,1,1,ok\n").find("run/lat.csv:2: column 'outcome': 'ok'"),
+            std::string::npos);
+  EXPECT_NE(parseError(header() + "2,1,1,1,1,1,1,1,1,1,1,1,1,rejected:\n").find("run/lat.csv:2:"),
+            std::string::npos);
+  EXPECT_NE(parseError(header() + "2,1,1,1,1,1,1,1,1,1,1,1,1,published,\n").find("run/lat.csv:2: expected 14"),
+            std::string::npos);
+  EXPECT_NE(
+      parseError(header() + "2, 1,1,1,1,1,1,1,1,1,1,1,1,published\n").find("run/lat.csv:2: column 't_end_ns'"),
+      std::string::npos);
+  EXPECT_EQ(parseError(header() + good), "");
+}
+
+TEST(LatencyCsv, MissingFileIsAnError) {
+  EXPECT_THROW(readCsv("/nonexistent/liwo/lat.csv"), text::ParseError);
+}
+
+// Five sweeps with hand-chosen stage durations (us):
+//  seq 0: published, e2e = 200+50+3000+4000+12000+1500+300 = 21050 us
+//  seq 1: published, e2e = 100+20+1000+2000+ 8000+1000+ 80 = 12200 us
+//  seq 2: deadline_miss as liwod says, e2e = 300+30+500+1000+90000+2000+200 = 94030 us (< 100 ms)
+//  seq 3: published late, e2e = 100+10+200+30000+70000+1000+100 = 101410 us (> 100 ms)
+//  seq 4: rejected after preprocessing (optimised and later stamps 0)
+std::vector<SweepRow> fiveSweeps() {
+  std::string csv = header();
+  csv += row(0, 1'000'000'000, {1000, 200, 50, 3000, 4000, 12000, 1500, 300}, 10'000'000, "published");
+  csv += row(1, 1'100'000'000, {2000, 100, 20, 1000, 2000, 8000, 1000, 80}, 6'000'000, "published");
+  csv += row(2, 1'200'000'000, {1500, 300, 30, 500, 1000, 90000, 2000, 200}, 80'000'000, "deadline_miss");
+  csv += row(3, 1'300'000'000, {500, 100, 10, 200, 30000, 70000, 1000, 100}, 0, "late_inputs");
+  csv += row(4, 1'400'000'000, {800, 100, 10, 200, 3000, -1, -1, -1}, 2'000'000, "rejected:too_few_points");
+  return parseCsv(csv, "five.csv");
+}
+
+TEST(LatencyReport, StagesEndToEndDeadlineAndOutcomes) {
+  const Report r = analyse(fiveSweeps(), 100.0);
+  EXPECT_EQ(r.sweeps, 5u);
+  EXPECT_EQ(r.published, 4u);
+  ASSERT_EQ(r.stages.size(), 8u);
+  EXPECT_EQ(r.stages[0].name, "first_packet->last_packet");
+  EXPECT_EQ(r.stages[7].name, "map_updated->published");
+  // first->last packet over 5 sweeps {1, 2, 1.5, 0.5, 0.8} ms: p50 = rank 3 = 1.0, p90/p99/max = 2.0.
+  EXPECT_EQ(r.stages[0].ms.count, 5u);
+  EXPECT_DOUBLE_EQ(r.stages[0].ms.p50, 1.0);
+  EXPECT_DOUBLE_EQ(r.stages[0].ms.p90, 2.0);
+  EXPECT_DOUBLE_EQ(r.stages[0].ms.max, 2.0);
+  // inputs_ready->preprocessed over 5 sweeps {4, 2, 1, 30, 3} ms.
+  EXPECT_DOUBLE_EQ(r.stages[4].ms.p50, 3.0);
+  EXPECT_DOUBLE_EQ(r.stages[4].ms.max, 30.0);
+  // preprocessed->optimised: the rejected sweep never got there: 4 sweeps {12, 8, 90, 70} ms.
+  EXPECT_EQ(r.stages[5].ms.count, 4u);
+  EXPECT_DOUBLE_EQ(r.stages[5].ms.p50, 12.0);
+  EXPECT_DOUBLE_EQ(r.stages[5].ms.p90, 90.0);
+  // End to end {21.05, 12.2, 94.03, 101.41} ms.
+  EXPECT_EQ(r.e2e_ms.count, 4u);
+  EXPECT_NEAR(r.e2e_ms.p50, 21.05, 1e-9);
+  EXPECT_NEAR(r.e2e_ms.p90, 101.41, 1e-9);
+  EXPECT_NEAR(r.e2e_ms.max, 101.41, 1e-9);
+  // seq 2 (liwod: deadline_miss) and seq 3 (101.41 > 100 ms).
+  EXPECT_EQ(r.deadline_misses, 2u);
+  EXPECT_EQ(analyse(fiveSweeps(), 20.0).deadline_misses, 3u);  // + seq 0 at 21.05 ms
+  // CPU of sweeps with a CPU stamp: {10, 6, 80, 2} ms.
+  EXPECT_EQ(r.cpu_ms.count, 4u);
+  EXPECT_DOUBLE_EQ(r.cpu_ms.p50, 6.0);
+  EXPECT_DOUBLE_EQ(r.cpu_ms.max, 80.0);
+  EXPECT_EQ(r.outcomes.at("published"), 2u);
+  EXPECT_EQ(r.outcomes.at("deadline_miss"), 1u);
+  EXPECT_EQ(r.outcomes.at("late_inputs"), 1u);
+  EXPECT_EQ(r.outcomes.at("rejected:too_few_points"), 1u);
+  EXPECT_NEAR(r.duration_s, 0.4 + 0.0008 - 0.001, 1e-12);  // last-packet stamps 1.001 s .. 1.4008 s
+  EXPECT_EQ(summaryLine(r), "e2e_p50_ms=21.050 e2e_p99_ms=101.410 e2e_max_ms=101.410 deadline_misses=2 sweeps=5");
+}
+
+TEST(LatencyReport, OutOfOrderStampsAreCountedAndReported) {
+  std::string csv = header() + "0,1,1,1000,2000,1500,1600,1700,1800,1900,2000,2100,5,published\n";
+  const Report r = analyse(parseCsv(csv, "x.csv"), 100.0);
+  EXPECT_EQ(r.stages[1].negative, 1u);  // assembled before last packet
+  EXPECT_DOUBLE_EQ(r.stages[1].ms.p50, -0.0005);
+  EXPECT_NE(reportText(r).find("warning: 1 sweeps have assembled_ns before last_packet_ns"), std::string::npos);
+}
+
+TEST(LatencyReport, TextAndJsonCarryTheNumbers) {
+  const Report r = analyse(fiveSweeps(), 100.0);
+  const std::string t = reportText(r);
+  EXPECT_NE(t.find("5 sweeps over 0.4 s, 4 published; deadline 100 ms"), std::string::npos) << t;
+  EXPECT_NE(t.find("end-to-end (published-last)"), std::string::npos);
+  EXPECT_NE(t.find("101.410"), std::string::npos);
+  EXPECT_NE(t.find("deadline misses (> 100 ms or reported deadline_miss): 2"), std::string::npos);
+  EXPECT_NE(t.find("rejected:too_few_points=1"), std::string::npos);
+  const std::string j = reportJson(r, "five.csv");
+  EXPECT_NE(j.find("\"deadline_misses\": 2"), std::string::npos) << j;
+  EXPECT_NE(j.find("\"name\": \"preprocessed->optimised\""), std::string::npos);
+  EXPECT_NE(j.find("\"max\": 101.41"), std::string::npos);
+  EXPECT_NE(j.find("\"rejected:too_few_points\": 1"), std::string::npos);
+  // An empty run: percentiles are null in JSON and "nan" in the summary, never made-up zeros.
+  const Report empty = analyse({}, 100.0);
+  EXPECT_NE(reportJson(empty, "e.csv").find("\"p50\": null"), std::string::npos);
+  EXPECT_EQ(summaryLine(empty), "e2e_p50_ms=nan e2e_p99_ms=nan e2e_max_ms=nan deadline_misses=0 sweeps=0");
+}
+
+class LatencyFiles : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("liwo_latency_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  fs::path dir_;
+};
+
+TEST_F(LatencyFiles, HistogramAndTimelineArePngFiles) {
+  const auto rows = fiveSweeps();
+  writeHistogram(dir_ / "h.png", rows, 100.0);
+  writeTimeline(dir_ / "t.png", rows, 100.0);
+  for (const char* name : {"h.png", "t.png"}) {
+    const std::string bytes = slurp(dir_ / name);
+    ASSERT_GT(bytes.size(), 1000u) << name;
+    EXPECT_EQ(bytes.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8)) << name;
+  }
+  writeTimeline(dir_ / "t.svg", rows, 100.0);
+  EXPECT_NE(slurp(dir_ / "t.svg").find("<svg"), std::string::npos);
+  // Nothing published: a clear error instead of an empty picture.
+  std::vector<SweepRow> rejected(1, rows.back());
+  EXPECT_THROW(writeHistogram(dir_ / "x.png", rejected, 100.0), std::runtime_error);
+}
+
+TEST_F(LatencyFiles, CommandLineReportAndSummaryLine) {
+  const fs::path bin = fs::path(LIWO_BINARY_DIR) / "tools" / "liwo-latency";
+  ASSERT_TRUE(fs::exists(bin)) << bin << " not built (build the liwo-latency target)";
+  std::string csv = header();
+  for (int i = 0; i < 200; ++i)  // e2e = 10 + (i % 20) ms in the last stage, 200 sweeps at 10 Hz
+    csv += row(i, 1'000'000'000 + int64_t{i} * 100'000'000, {1000, 0, 0, 0, 0, 0, 0, 10000 + (i % 20) * 1000},
+               3'000'000, "published");
+  std::ofstream(dir_ / "lat.csv") << csv;
+  const std::string out = (dir_ / "out.txt").string();
+  const std::string cmd = bin.string() + " --csv " + (dir_ / "lat.csv").string() + " --deadline-ms 25 --json " +
+                          (dir_ / "r.json").string() + " --histogram " + (dir_ / "h.png").string() +
+                          " --timeline " + (dir_ / "t.png").string() + " >" + out + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(out);
+  const std::string text = slurp(out);
+  const std::string last = text.substr(text.rfind('\n', text.size() - 2) + 1);
+  // Values 10..29 ms, 10 sweeps each: p50 = 19, p99 = 29; misses: 26..29 ms = 4 values x 10 sweeps.
+  EXPECT_EQ(last, "e2e_p50_ms=19.000 e2e_p99_ms=29.000 e2e_max_ms=29.000 deadline_misses=40 sweeps=200\n");
+  EXPECT_TRUE(fs::file_size(dir_ / "h.png") > 1000 && fs::file_size(dir_ / "t.png") > 1000);
+  EXPECT_NE(slurp(dir_ / "r.json").find("\"sweeps\": 200"), std::string::npos);
+
+  std::ofstream(dir_ / "bad.csv") << header() << "1,2,3\n";
+  const std::string bad = bin.string() + " --csv " + (dir_ / "bad.csv").string() + " >" + out + " 2>&1";
+  EXPECT_NE(std::system(bad.c_str()), 0);
+  EXPECT_NE(slurp(out).find("bad.csv:2: expected 14 fields"), std::string::npos) << slurp(out);
+}
+
+}  // namespace
+}  // namespace liwo::latency
