@@ -8,6 +8,7 @@
 // the LiDAR and CAN receivers, whose stamps are host receive times (CAN) or microseconds past the hour resolved
 // against host time (Velodyne), convert through it. In lidar mode the clock is CLOCK_REALTIME. The configured
 // sensors.<name>.time_offset_ns is added on top.
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <liwo/daemon/config.hpp>
@@ -31,13 +32,21 @@ class SensorClock {
   uint64_t jumps() const { return jumps_.load(std::memory_order_relaxed); }
 
  private:
+  // The window is kBuckets buckets of kBucketNs host time: the oldest leaves as a new one opens, so the minimum
+  // spans the last (kBuckets - 1) .. kBuckets bucket lengths (1.5 .. 2 s) without storing every sample.
+  static constexpr int kBuckets = 4;
+  static constexpr int64_t kBucketNs = 500'000'000;
+  static constexpr int64_t kJumpNs = 1'000'000'000;
+  void reanchor(int64_t diff_ns, int64_t host_rx_ns);
+
   std::atomic<int64_t> offset_ns_{0};
   std::atomic<bool> known_{false};
   std::atomic<uint64_t> jumps_{0};
-  // IMU-thread-only window state.
-  int64_t window_start_ns_ = 0;
-  int64_t window_best_ns_ = 0;
-  bool window_open_ = false;
+  // IMU-thread-only window state: per bucket the largest sensor - host difference (= the smallest delay).
+  std::array<int64_t, kBuckets> best_ns_{};
+  std::array<bool, kBuckets> used_{};
+  int current_ = 0;
+  int64_t bucket_start_ns_ = 0;
 };
 
 // Velodyne data packets on UDP -> PacketDecoder -> SweepAssembler -> SweepInlet (sweep copied into the

@@ -1,0 +1,139 @@
+// SensorClock: the host -> IMU clock offset follows the smallest transport delay of a ~2 s window, ignores
+// queueing jitter, follows slow changes once the old minimum leaves the window, and re-anchors at once on jumps.
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <liwo/daemon/receivers.hpp>
+#include <random>
+#include <thread>
+
+namespace liwo::daemon {
+namespace {
+
+constexpr int64_t kMs = 1'000'000;
+constexpr int64_t kSec = 1'000'000'000;
+// The IMU clock runs this far ahead of the host clock (sensor = host + kTrueOffset).
+constexpr int64_t kTrueOffset = 1'234'567'890'123;
+constexpr int64_t kHost0 = 1'700'000'000 * kSec;
+
+// One sample sent at host time `host_send` that spent `delay` in transit.
+void feed(SensorClock& c, int64_t host_send, int64_t delay, int64_t offset = kTrueOffset) {
+  c.observe(host_send + offset, host_send + delay);
+}
+
+TEST(SensorClock, UnknownUntilObservedAndIdentityMeanwhile) {
+  SensorClock c;
+  EXPECT_FALSE(c.known());
+  EXPECT_EQ(c.toSensor(12345), 12345);
+  feed(c, kHost0, 2 * kMs);
+  EXPECT_TRUE(c.known());
+  EXPECT_EQ(c.offsetNs(), kTrueOffset - 2 * kMs);
+  EXPECT_EQ(c.jumps(), 0u);
+}
+
+TEST(SensorClock, ConvergesToTheMinimumDelay) {
+  SensorClock c;
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int64_t> jitter(0, 3 * kMs);
+  const int64_t min_delay = 300'000;  // 0.3 ms
+  for (int i = 0; i < 1000; ++i) {    // 1 s at 1 kHz; the fastest datagram is number 500
+    const int64_t delay = i == 500 ? min_delay : min_delay + 1 + jitter(rng);
+    feed(c, kHost0 + i * kMs, delay);
+  }
+  EXPECT_EQ(c.offsetNs(), kTrueOffset - min_delay);
+  // A host stamp maps to sensor time within the minimum delay of the truth.
+  EXPECT_EQ(c.toSensor(kHost0 + 5 * kSec), kHost0 + 5 * kSec + kTrueOffset - min_delay);
+  EXPECT_EQ(c.jumps(), 0u);
+}
+
+TEST(SensorClock, JitterDoesNotMoveIt) {
+  SensorClock c;
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<int64_t> jitter(0, 20 * kMs);  // bursts of queueing, up to 20 ms
+  const int64_t min_delay = 1 * kMs;
+  // Every 100 ms one datagram gets through with the minimum delay, the others are delayed by up to 20 ms.
+  for (int i = 0; i < 10'000; ++i) {
+    const int64_t delay = i % 100 == 0 ? min_delay : min_delay + jitter(rng);
+    feed(c, kHost0 + i * kMs, delay);
+    if (i >= 1) {
+      ASSERT_EQ(c.offsetNs(), kTrueOffset - min_delay) << "sample " << i;
+    }
+  }
+}
+
+TEST(SensorClock, FollowsALargerMinimumAfterTheWindow) {
+  SensorClock c;
+  for (int i = 0; i < 1000; ++i) feed(c, kHost0 + i * kMs, 1 * kMs);
+  EXPECT_EQ(c.offsetNs(), kTrueOffset - 1 * kMs);
+  // The path got slower (5 ms): the old minimum stays for the window, then the new one takes over.
+  int64_t t = kHost0 + 1000 * kMs;
+  for (int i = 0; i < 1000; ++i, t += kMs) feed(c, t, 5 * kMs);
+  EXPECT_EQ(c.offsetNs(), kTrueOffset - 1 * kMs) << "within the window the old minimum holds";
+  for (int i = 0; i < 2000; ++i, t += kMs) feed(c, t, 5 * kMs);
+  EXPECT_EQ(c.offsetNs(), kTrueOffset - 5 * kMs);
+  EXPECT_EQ(c.jumps(), 0u);
+}
+
+TEST(SensorClock, FollowsSlowDrift) {
+  SensorClock c;
+  // The sensor clock runs 100 ppm fast: after 10 s it is 1 ms ahead; the estimate lags by at most the window.
+  for (int i = 0; i <= 10'000; ++i) {
+    const int64_t host = kHost0 + i * kMs;
+    feed(c, host, 500'000, kTrueOffset + (i * kMs) / 10'000);
+  }
+  const int64_t truth = kTrueOffset + kSec / 1000 - 500'000;
+  EXPECT_LE(c.offsetNs(), truth);
+  EXPECT_GE(c.offsetNs(), truth - 2 * kSec / 10'000 - 1);  // 2 s window x 100 ppm
+}
+
+TEST(SensorClock, JumpReanchorsAtOnce) {
+  SensorClock c;
+  for (int i = 0; i < 500; ++i) feed(c, kHost0 + i * kMs, 2 * kMs);
+  ASSERT_EQ(c.offsetNs(), kTrueOffset - 2 * kMs);
+  // The sensor clock steps back by 10 s (e.g. a PTP re-lock): the next sample re-anchors, even with a larger
+  // delay than the old minimum (the old window is meaningless now).
+  const int64_t new_offset = kTrueOffset - 10 * kSec;
+  feed(c, kHost0 + 500 * kMs, 3 * kMs, new_offset);
+  EXPECT_EQ(c.jumps(), 1u);
+  EXPECT_EQ(c.offsetNs(), new_offset - 3 * kMs);
+  for (int i = 501; i < 600; ++i) feed(c, kHost0 + i * kMs, 2 * kMs, new_offset);
+  EXPECT_EQ(c.offsetNs(), new_offset - 2 * kMs);
+  // A forward step by 1.5 s counts too; a 0.9 s delay spike does not (below the 1 s threshold) but is ignored
+  // as a slow sample.
+  feed(c, kHost0 + 600 * kMs, 2 * kMs, new_offset + 1500 * kMs);
+  EXPECT_EQ(c.jumps(), 2u);
+  EXPECT_EQ(c.offsetNs(), new_offset + 1500 * kMs - 2 * kMs);
+  feed(c, kHost0 + 601 * kMs, 900 * kMs, new_offset + 1500 * kMs);
+  EXPECT_EQ(c.jumps(), 2u);
+  EXPECT_EQ(c.offsetNs(), new_offset + 1500 * kMs - 2 * kMs);
+}
+
+TEST(SensorClock, LongSilenceForgetsTheOldWindow) {
+  SensorClock c;
+  for (int i = 0; i < 100; ++i) feed(c, kHost0 + i * kMs, 1 * kMs);
+  // 10 s without data (IMU unplugged), then a slower path: the new minimum is used at once.
+  feed(c, kHost0 + 10 * kSec, 4 * kMs);
+  EXPECT_EQ(c.offsetNs(), kTrueOffset - 4 * kMs);
+  EXPECT_EQ(c.jumps(), 0u);
+}
+
+TEST(SensorClock, ReadersOnOtherThreadsSeeAConsistentOffset) {
+  SensorClock c;
+  const int64_t delay = 1 * kMs;
+  std::atomic<bool> done{false};
+  std::atomic<int> bad{0};
+  std::thread reader([&] {
+    while (!done.load()) {
+      if (!c.known()) continue;
+      const int64_t o = c.offsetNs();
+      if (o != kTrueOffset - delay) bad.fetch_add(1);
+    }
+  });
+  for (int64_t i = 0; i < 200'000; ++i) feed(c, kHost0 + i * 100'000, delay);
+  done.store(true);
+  reader.join();
+  EXPECT_EQ(bad.load(), 0);
+}
+
+}  // namespace
+}  // namespace liwo::daemon
