@@ -24,13 +24,24 @@ foreach(label unit integration concurrency vm)
     target_link_libraries(${name} PRIVATE liwo_test_common GTest::gmock_main)
     if(label STREQUAL "vm")
       # One test vm.NAME: run-in-vm.sh runs the binary on this host's vcan0, or in a QEMU guest that has one
-      # (plain discovery would only skip here). Extra guest files: tests/vm/NAME.files, one path per line.
+      # (plain discovery would only skip here). Extra guest files: tests/vm/NAME.files, one per line: a source
+      # path, `target:NAME` (a built program, also made a build dependency) or `option:ARGS` (run-in-vm.sh options).
       set(vm_files "")
       if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/vm/${name}.files)
         set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/vm/${name}.files)
         file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/vm/${name}.files lines)
         foreach(f ${lines})
-          list(APPEND vm_files --file ${CMAKE_SOURCE_DIR}/${f})
+          if(f MATCHES "^target:(.+)$")
+            if(TARGET ${CMAKE_MATCH_1})  # a missing program fails the test inside the guest, by name
+              list(APPEND vm_files --bin $<TARGET_FILE:${CMAKE_MATCH_1}>)
+              add_dependencies(${name} ${CMAKE_MATCH_1})
+            endif()
+          elseif(f MATCHES "^option:(.+)$")
+            separate_arguments(opts UNIX_COMMAND "${CMAKE_MATCH_1}")
+            list(APPEND vm_files ${opts})
+          elseif(NOT f MATCHES "^(#.*)?$")
+            list(APPEND vm_files --file ${CMAKE_SOURCE_DIR}/${f})
+          endif()
         endforeach()
       endif()
       add_test(NAME vm.${name} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm/run-in-vm.sh ${vm_files} $<TARGET_FILE:${name}>)

@@ -11,8 +11,10 @@
 #   --host           never use the VM (fail if vcan is unavailable here)
 #   --cache DIR      kernel cache (default $LIWO_VM_CACHE, else ${XDG_CACHE_HOME:-~/.cache}/liwo-vm)
 #   --timeout SEC    wall-clock limit of the QEMU run (default $LIWO_VM_TIMEOUT, else 150)
+#   --smp N          guest CPUs (default $LIWO_VM_SMP, else 1); multi-threaded TCG gives each its own host thread
 #   --keep           keep the guest work folder (initramfs, console.log, results.log) and print its path
-# Environment passed to the guest: CI, LIWO_*, GTEST_*, ASAN/UBSAN/LSAN_OPTIONS. LIWO_VM_MEM (default 512M).
+# Environment passed to the guest: CI, LIWO_*, GTEST_*, ASAN/UBSAN/LSAN_OPTIONS, plus LIWO_VM_GUEST=1.
+# LIWO_VM_MEM: guest RAM (default 512M).
 set -euo pipefail
 
 die() { echo "run-in-vm: error: $*" >&2; exit 2; }
@@ -22,6 +24,7 @@ bins=() extra_bins=() extra_files=()
 mode=auto keep=0
 cache=${LIWO_VM_CACHE:-${XDG_CACHE_HOME:-${HOME:-/tmp}/.cache}/liwo-vm}
 vm_timeout=${LIWO_VM_TIMEOUT:-150}
+smp=${LIWO_VM_SMP:-1}
 while (($#)); do
   case "$1" in
     --bin) extra_bins+=("$(realpath "$2")"); shift 2 ;;
@@ -30,6 +33,7 @@ while (($#)); do
     --host) mode=host; shift ;;
     --cache) cache=$2; shift 2 ;;
     --timeout) vm_timeout=$2; shift 2 ;;
+    --smp) smp=$2; shift 2 ;;
     --keep) keep=1; shift ;;
     -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
     -*) die "unknown option $1" ;;
@@ -37,6 +41,8 @@ while (($#)); do
   esac
 done
 ((${#bins[@]})) || die "no test binaries given (see --help)"
+[[ "$smp" =~ ^[1-9][0-9]*$ ]] || die "--smp wants a positive number, got '$smp'"
+[[ "$vm_timeout" =~ ^[1-9][0-9]*$ ]] || die "--timeout wants whole seconds, got '$vm_timeout'"
 for b in "${bins[@]}" "${extra_bins[@]}"; do [ -x "$b" ] || die "not an executable: $b"; done
 for f in "${extra_files[@]}"; do [ -e "$f" ] || die "no such file: $f"; done
 
@@ -168,7 +174,7 @@ for f in "${extra_files[@]}"; do mkdir -p "$root$(dirname "$f")"; cp -a "$f" "$r
       CI|LIWO_*|GTEST_*|ASAN_OPTIONS|UBSAN_OPTIONS|LSAN_OPTIONS) printf 'export %s=%q\n' "$k" "$v" ;;
     esac
   done < <(env -0)
-  echo "export LIWO_REQUIRE_VCAN=1"
+  echo "export LIWO_REQUIRE_VCAN=1 LIWO_VM_GUEST=1"  # LIWO_VM_GUEST: tests may size work for emulated CPUs
 } >"$root/etc/liwo-env"
 printf '%s\n' "${bins[@]}" >"$root/etc/liwo-tests"
 
@@ -207,7 +213,7 @@ finish "$fails"
 INIT
 chmod +x "$root/init"
 (cd "$root" && find . | "$busybox" cpio -o -H newc 2>/dev/null) >"$work/initramfs.cpio"
-log "initramfs $(du -h "$work/initramfs.cpio" | cut -f1), kernel $(basename "$kdir")"
+log "initramfs $(du -h "$work/initramfs.cpio" | cut -f1), kernel $(basename "$kdir"), $smp CPU(s), ${LIWO_VM_MEM:-512M}"
 
 # -------------------------------------------------------------------------------------------------- boot
 : >"$work/console.log"
@@ -215,7 +221,7 @@ log "initramfs $(du -h "$work/initramfs.cpio" | cut -f1), kernel $(basename "$kd
 start_ns=$(date +%s%N)
 set +e
 timeout --kill-after=5 "$vm_timeout" qemu-system-x86_64 \
-  -accel tcg,thread=multi -cpu max -m "${LIWO_VM_MEM:-512M}" -smp 1 \
+  -accel tcg,thread=multi -cpu max -m "${LIWO_VM_MEM:-512M}" -smp "$smp" \
   -nodefaults -no-reboot -display none -monitor none -nic none \
   -serial "file:$work/console.log" -serial "file:$work/results.log" \
   -device isa-debug-exit,iobase=0xf4,iosize=0x04 \
