@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <liwo/daemon/receivers.hpp>
@@ -17,10 +18,41 @@
 #include <liwo/tools/sim_config.hpp>
 #include <liwo/tools/sim_recorder.hpp>
 #include <mutex>
+#include <new>
 #include <thread>
 #include <vector>
 
 #include "test_data.hpp"
+
+// Heap allocations made on the receiver threads (counted once a thread sets t_count_allocs): the packet ->
+// inlet path must not allocate in steady state.
+namespace {
+std::atomic<uint64_t> g_rx_allocs{0};
+thread_local bool t_count_allocs = false;
+void* countedAlloc(std::size_t n) {
+  if (t_count_allocs) g_rx_allocs.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+}  // namespace
+void* operator new(std::size_t n) {
+  return countedAlloc(n);
+}
+void* operator new[](std::size_t n) {
+  return countedAlloc(n);
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+  std::free(p);
+}
 
 namespace liwo::daemon {
 namespace {
@@ -108,8 +140,14 @@ struct Rig {
         imu(cfg, clock) {}
 
   void start() {
-    threads.emplace_back([this](std::stop_token st) { lidar.run(st, lidar_inlet); });
-    threads.emplace_back([this](std::stop_token st) { imu.run(st, imu_inlet); });
+    threads.emplace_back([this](std::stop_token st) {
+      t_count_allocs = true;
+      lidar.run(st, lidar_inlet);
+    });
+    threads.emplace_back([this](std::stop_token st) {
+      t_count_allocs = true;
+      imu.run(st, imu_inlet);
+    });
     threads.emplace_back([this](std::stop_token st) {
       while (!st.stop_requested()) {
         SweepSlot* s = channel.take(10ms);
@@ -170,6 +208,18 @@ bool waitFor(P pred, std::chrono::milliseconds limit = 5000ms) {
   return true;
 }
 
+TEST(DaemonReceivers, AllocationCounterSeesReceiverThreadAllocations) {
+  const uint64_t before = g_rx_allocs.load();
+  std::thread([] {
+    t_count_allocs = true;
+    std::vector<int> v(100);  // one allocation on a counted thread
+    EXPECT_EQ(v.size(), 100u);
+  }).join();
+  std::vector<int> w(100);  // not counted: this thread does not count
+  EXPECT_EQ(w.size(), 100u);
+  EXPECT_EQ(g_rx_allocs.load(), before + 1);
+}
+
 TEST(DaemonReceivers, SweepsAndImuEqualTheRecordingReader) {
   RecordingReader reader(recording());
   const RecordingManifest& m = reader.manifest();
@@ -188,8 +238,13 @@ TEST(DaemonReceivers, SweepsAndImuEqualTheRecordingReader) {
 
   // Then everything in capture order, paced by what the receivers took so the socket buffers never overflow.
   uint64_t lidar_sent = 0, imu_sent = 1;
+  uint64_t allocs_at_half = 0;
   for (size_t i = 0; i < pcap.size(); ++i) {
     const Datagram& d = pcap[i];
+    if (i == pcap.size() / 2) {  // warmed up: sweep buffers have grown to a rotation, the logger exists
+      ASSERT_TRUE(waitFor([&] { return rig.lidarSeen() == lidar_sent && rig.imuSeen() == imu_sent; }));
+      allocs_at_half = g_rx_allocs.load();
+    }
     if (d.dst_port == m.lidar.port) {
       ASSERT_TRUE(to_lidar.send(d.bytes));
       ++lidar_sent;
@@ -210,6 +265,7 @@ TEST(DaemonReceivers, SweepsAndImuEqualTheRecordingReader) {
   ASSERT_GE(expected.size(), 20u);  // 3 s at 10 Hz
   // The last sweep comes once the LiDAR has been silent for a while (idle flush).
   ASSERT_TRUE(waitFor([&] { return rig.sweepCount() >= expected.size(); }));
+  EXPECT_EQ(g_rx_allocs.load(), allocs_at_half) << "the receivers allocated in steady state";
   const double stop_ms = rig.stop();
   EXPECT_LT(stop_ms, 200.0);
 
