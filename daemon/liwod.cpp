@@ -1,7 +1,7 @@
 // liwod: the real-time LiDAR-inertial-wheel odometry daemon.
 //   liwod --config FILE [--check-config]
-// Exit codes: 0 clean stop (or config OK with --check-config), 1 runtime failure (or config invalid with
-// --check-config), 69 this build lacks a pipeline stage the config needs, 78 config invalid.
+// Exit codes: 0 clean stop (or config OK with --check-config), 1 runtime failure (a sensor socket or CAN
+// interface cannot be opened, DDS fails; or config invalid with --check-config), 78 config invalid.
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
@@ -11,9 +11,11 @@
 #include <cstdlib>
 #include <iostream>
 #include <liwo/daemon/config.hpp>
+#include <liwo/daemon/estimator_stage.hpp>
 #include <liwo/daemon/notifier.hpp>
 #include <liwo/daemon/pipeline.hpp>
 #include <liwo/daemon/publisher.hpp>
+#include <liwo/daemon/receivers.hpp>
 #include <liwo/daemon/signals.hpp>
 #include <liwo/daemon/threads.hpp>
 #include <memory>
@@ -24,13 +26,32 @@ namespace {
 
 using namespace liwo::daemon;
 
-constexpr int kExitNotWired = 69;  // EX_UNAVAILABLE
-constexpr int kExitConfig = 78;    // EX_CONFIG
+constexpr int kExitConfig = 78;  // EX_CONFIG
 
-// The sensor receivers and the estimator, from liwo_drivers and liwo_core.
-// NOT WIRED YET: the lead fills these slots once the drivers and the estimator land; until then liwod refuses
-// to run (it must never publish odometry that was not estimated from real sensor data).
-void wireSensorsAndEstimator(const Config& /*cfg*/, PipelineSlots& /*slots*/) {}
+// The receivers and the estimator stage; they live as long as the pipeline that calls them.
+struct Stages {
+  SensorClock clock;  // host time -> estimator clock (the IMU's), observed by the IMU receiver
+  std::unique_ptr<LidarReceiver> lidar;
+  std::unique_ptr<ImuReceiver> imu;
+  std::unique_ptr<WheelReceiver> wheel;
+  std::unique_ptr<EstimatorStage> estimator;
+};
+
+// Opens the sensors the mode needs (throws std::runtime_error naming the config key) and fills the slots.
+void wireSensorsAndEstimator(const Config& cfg, Stages& st, PipelineSlots& slots) {
+  st.lidar = std::make_unique<LidarReceiver>(cfg, st.clock);
+  slots.lidar = [r = st.lidar.get()](std::stop_token t, SweepInlet& in) { r->run(t, in); };
+  if (cfg.mode != liwo::Mode::kLidar) {
+    st.imu = std::make_unique<ImuReceiver>(cfg, st.clock);
+    slots.imu = [r = st.imu.get()](std::stop_token t, SampleInlet<liwo::ImuSample>& in) { r->run(t, in); };
+  }
+  if (cfg.mode == liwo::Mode::kLiwo) {
+    st.wheel = std::make_unique<WheelReceiver>(cfg, st.clock);
+    slots.wheel = [r = st.wheel.get()](std::stop_token t, SampleInlet<liwo::WheelSample>& in) { r->run(t, in); };
+  }
+  st.estimator = std::make_unique<EstimatorStage>(cfg);
+  slots.estimator = [e = st.estimator.get()](const EstimatorInput& in) { return (*e)(in); };
+}
 
 void setupLogging(const std::string& level) {
   auto logger = spdlog::stderr_color_mt("liwod");
@@ -97,25 +118,27 @@ int main(int argc, char** argv) {
   SignalWaiter signals;  // before any thread starts, so all threads inherit the blocked mask
 
   PipelineSlots slots;
-  wireSensorsAndEstimator(cfg, slots);
+  Stages stages;
+  try {
+    wireSensorsAndEstimator(cfg, stages, slots);
+  } catch (const std::exception& e) {
+    spdlog::critical("cannot start: {}", e.what());
+    notifier.status(std::string("cannot start: ") + e.what());
+    return 1;
+  }
   std::unique_ptr<Publisher> publisher;
-  slots.publish = [&publisher](const OdometryOut& o) {
-    return publisher->publishOdometry(o) && publisher->publishPose(o);
-  };
+  slots.publish = [&publisher](const OdometryOut& o) { return publisher->publishOdometry(o); };
+  slots.publish_pose = [&publisher](const OdometryOut& o) { return publisher->publishPose(o); };
   slots.report = [&publisher](const StatusReport& r) {
     if (!publisher->publishStatus(r)) spdlog::warn("status write failed");
     spdlog::debug("{}", statusLine(r));  // STATUS= carries it too; keep the journal quiet
   };
   Pipeline pipeline(cfg, slots, notifier);
-  if (const auto missing = pipeline.missingSlots(); !missing.empty()) {
+  if (const auto missing = pipeline.missingSlots(); !missing.empty()) {  // a safety net: all are wired above
     std::string list;
     for (const auto& m : missing) list += (list.empty() ? "" : ", ") + m;
-    spdlog::critical(
-        "this build of liwod has no {} wired in yet; refusing to run without real sensor data "
-        "and a real estimator (mode {})",
-        list, modeName(cfg.mode));
-    notifier.status("not wired: " + list);
-    return kExitNotWired;
+    spdlog::critical("internal error: no {} for mode {}", list, modeName(cfg.mode));
+    return 1;
   }
 
   if (cfg.threads.lock_memory)

@@ -1,9 +1,13 @@
 // Pipeline threads. The estimator loop is the heartbeat of the daemon: it feeds the systemd watchdog, sends
 // READY=1 once the sensors are seen and makes the status report, so all of that stops if it gets stuck.
 #include <spdlog/spdlog.h>
+#include <time.h>
 
+#include <algorithm>
+#include <climits>
 #include <liwo/daemon/pipeline.hpp>
 #include <liwo/daemon/threads.hpp>
+#include <thread>
 
 namespace liwo::daemon {
 
@@ -64,7 +68,7 @@ bool Pipeline::start() {
     if (latency_csv_ == nullptr)
       spdlog::error("cannot write latency CSV {}", cfg_.logging.latency_csv.string());
     else
-      std::fputs("seq,received_ns,dequeued_ns,estimated_ns,published_ns,latency_ms\n", latency_csv_);
+      std::fprintf(latency_csv_, "%.*s\n", static_cast<int>(kLatencyCsvHeader.size()), kLatencyCsvHeader.data());
   }
   const auto launch = [this](const char* name, auto body) {
     threads_.emplace_back([this, name, body](std::stop_token st) {
@@ -85,6 +89,7 @@ void Pipeline::stop() {
   for (auto& t : threads_)
     if (t.joinable()) t.join();
   threads_.clear();
+  if (latency_csv_ != nullptr) std::fflush(latency_csv_);
 }
 
 bool Pipeline::sensorsSeen() const {
@@ -95,55 +100,177 @@ bool Pipeline::sensorsSeen() const {
   return true;
 }
 
+void Pipeline::drainInputs() {
+  ImuSample a;
+  while (imu_buf_.size() < imu_buf_.capacity() && imu_q_.pop(a)) {
+    imu_buf_.push_back(a);
+    newest_imu_ns_ = std::max(newest_imu_ns_, a.t_ns);
+  }
+  WheelSample w;
+  while (wheel_buf_.size() < wheel_buf_.capacity() && wheel_q_.pop(w)) {
+    wheel_buf_.push_back(w);
+    newest_wheel_ns_ = std::max(newest_wheel_ns_, w.t_ns);
+  }
+}
+
+bool Pipeline::inputsCover(int64_t t_ns) const {
+  if (cfg_.mode != Mode::kLidar && newest_imu_ns_ < t_ns) return false;
+  if (cfg_.mode == Mode::kLiwo && newest_wheel_ns_ < t_ns) return false;
+  return true;
+}
+
+namespace {
+
+int64_t threadCpuNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+double msBetween(int64_t from_ns, int64_t to_ns) {
+  return static_cast<double>(to_ns - from_ns) * 1e-6;
+}
+
+}  // namespace
+
+// One estimator call with everything buffered; a sweep call also gets its stamps, counters and CSV row.
+void Pipeline::runEstimator(SweepSlot* slot, int64_t dequeued_ns, bool late) {
+  StageStamps st;
+  if (slot != nullptr) {
+    st.seq = slot->sweep.seq;
+    st.t_end_ns = slot->sweep.t_end_ns;
+    st.points = slot->sweep.points.size();
+    st.first_packet_ns = slot->first_packet_ns;
+    st.last_packet_ns = slot->received_ns;
+    st.assembled_ns = slot->assembled_ns;
+    st.dequeued_ns = dequeued_ns;
+    st.outcome = late ? SweepOutcome::kLateInputs : SweepOutcome::kPublished;
+    if (late) Counters::bump(counters_.late_inputs);
+  }
+  const int64_t cpu0 = threadCpuNs();
+  st.inputs_ready_ns = monotonicNs();
+  const EstimatorOutput out = slots_.estimator({slot ? &slot->sweep : nullptr, imu_buf_, wheel_buf_});
+  imu_buf_.clear();
+  wheel_buf_.clear();
+  state_ = out.state;
+  estimator_message_ = out.message;
+  for (const OdometryOut& pose : out.poses) {
+    if (!slots_.publish_pose) break;
+    if (slots_.publish_pose(pose))
+      Counters::bump(counters_.poses_published);
+    else
+      Counters::bump(counters_.publish_errors);
+  }
+  if (slot == nullptr) {
+    if (out.odometry && !slots_.publish(*out.odometry)) Counters::bump(counters_.publish_errors);
+    return;
+  }
+  if (out.odometry) {
+    if (!slots_.publish(*out.odometry)) Counters::bump(counters_.publish_errors);
+    st.published_ns = monotonicNs();
+  }
+  st.cpu_ns = threadCpuNs() - cpu0;
+  finishSweep(st, out);
+  sweeps_.recycle(slot);
+}
+
+void Pipeline::finishSweep(StageStamps& st, const EstimatorOutput& out) {
+  Counters::bump(counters_.sweeps_processed);
+  if (out.report) {
+    const SweepReport& r = *out.report;
+    if (r.preprocess_ns > 0 || out.reject_reason == SweepRejectReason::kNone)
+      st.preprocessed_ns = st.inputs_ready_ns + r.preprocess_ns;
+    if (out.reject_reason == SweepRejectReason::kNone) {
+      st.optimised_ns = st.preprocessed_ns + r.associate_ns + r.solve_ns;
+      st.map_updated_ns = st.optimised_ns + r.map_update_ns;
+      degeneracy_ = r.degeneracy_min_eigenvalue;
+    }
+  }
+  if (out.reject_reason != SweepRejectReason::kNone) {
+    st.outcome = SweepOutcome::kRejected;
+    st.reject_reason = rejectReasonName(out.reject_reason);
+    Counters::bump(counters_.sweeps_rejected);
+    const auto i = static_cast<size_t>(out.reject_reason);
+    if (i < rejected_by_reason_.size()) ++rejected_by_reason_[i];
+  }
+  const int64_t deadline_ns = static_cast<int64_t>(cfg_.deadline_ms) * 1'000'000;
+  if (st.published_ns != 0) {
+    const int64_t latency_ns = st.published_ns - st.last_packet_ns;
+    latency_.add(static_cast<double>(latency_ns) * 1e-6);
+    if (latency_ns > deadline_ns) {
+      Counters::bump(counters_.deadline_misses);
+      st.outcome = SweepOutcome::kDeadlineMiss;  // the stronger verdict over late_inputs
+    }
+    stage_ms_[7].add(static_cast<double>(latency_ns) * 1e-6);
+  } else if (st.outcome != SweepOutcome::kRejected) {
+    // Accepted but nothing to publish (e.g. still initialising): not a publication.
+    st.outcome = SweepOutcome::kRejected;
+    st.reject_reason = "not_published";
+  }
+  const auto add = [this](size_t i, int64_t from, int64_t to) {
+    if (from != 0 && to != 0) stage_ms_[i].add(msBetween(from, to));
+  };
+  add(0, st.last_packet_ns, st.assembled_ns);
+  add(1, st.assembled_ns, st.dequeued_ns);
+  add(2, st.dequeued_ns, st.inputs_ready_ns);
+  add(3, st.inputs_ready_ns, st.preprocessed_ns);
+  add(4, st.preprocessed_ns, st.optimised_ns);
+  add(5, st.optimised_ns, st.map_updated_ns);
+  add(6, st.map_updated_ns, st.published_ns);
+  stage_ms_[8].add(static_cast<double>(st.cpu_ns) * 1e-6);
+  if (latency_csv_ != nullptr) {
+    char row[512];
+    std::fwrite(row, 1, formatLatencyCsvRow(st, row, sizeof row), latency_csv_);
+  }
+  last_ = st;
+}
+
 void Pipeline::estimatorLoop(std::stop_token st) {
   Watchdog watchdog(notifier_.watchdogIntervalNs());
-  std::vector<ImuSample> imu;
-  std::vector<WheelSample> wheel;
-  imu.reserve(opt_.imu_capacity);
-  wheel.reserve(opt_.wheel_capacity);
+  imu_buf_.reserve(opt_.imu_capacity);
+  wheel_buf_.reserve(opt_.wheel_capacity);
   prev_ = counters_.snapshot();
   int64_t last_report_ns = monotonicNs();
-  const int64_t deadline_ns = static_cast<int64_t>(cfg_.deadline_ms) * 1'000'000;
+  const bool inertial = cfg_.mode != Mode::kLidar;
+  const int64_t max_wait_ns = static_cast<int64_t>(cfg_.sync.max_wait_ms) * 1'000'000;
+  // With an IMU the loop wakes often enough to turn every IMU sample into a pose at once.
+  const auto take_timeout = std::chrono::microseconds(
+      (inertial ? std::min(opt_.poll_ns, opt_.wait_timeout_ns) : opt_.wait_timeout_ns) / 1000);
+  SweepSlot* pending = nullptr;  // taken, waiting for IMU/wheel data to cover its end
+  int64_t pending_dequeued_ns = 0;
 
   while (!st.stop_requested()) {
-    SweepSlot* slot = sweeps_.take(std::chrono::microseconds(opt_.wait_timeout_ns / 1000));
+    if (pending == nullptr) {
+      pending = sweeps_.take(take_timeout);
+      if (pending != nullptr) pending_dequeued_ns = monotonicNs();
+    }
     const int64_t now_ns = monotonicNs();
     if (watchdog.due(now_ns)) notifier_.watchdog();
+    drainInputs();
 
-    // Take what the inertial and wheel receivers produced; the local buffers hold at most one queue's worth.
-    ImuSample a;
-    while (imu.size() < imu.capacity() && imu_q_.pop(a)) imu.push_back(a);
-    WheelSample w;
-    while (wheel.size() < wheel.capacity() && wheel_q_.pop(w)) wheel.push_back(w);
-    const bool buffers_half_full = imu.size() * 2 >= imu.capacity() || wheel.size() * 2 >= wheel.capacity();
-
-    if (slot != nullptr || buffers_half_full) {
-      StageStamps stamps;
-      if (slot != nullptr) stamps = {slot->sweep.seq, slot->received_ns, now_ns, 0, 0};
-      const EstimatorOutput out = slots_.estimator({slot ? &slot->sweep : nullptr, imu, wheel});
-      stamps.estimated_ns = monotonicNs();
-      imu.clear();
-      wheel.clear();
-      state_ = out.state;
-      estimator_message_ = out.message;
-      if (out.odometry) {
-        if (!slots_.publish(*out.odometry)) Counters::bump(counters_.publish_errors);
-        stamps.published_ns = monotonicNs();
+    bool run_sweep = false, late = false;
+    if (pending != nullptr) {
+      if (inputsCover(pending->sweep.t_end_ns)) {
+        run_sweep = true;
+      } else if (now_ns - pending->received_ns >= max_wait_ns) {
+        run_sweep = late = true;  // a sensor is late or gone: go on without it (counted, reported)
       }
-      if (slot != nullptr) {
-        Counters::bump(counters_.sweeps_processed);
-        if (stamps.published_ns != 0) {
-          const int64_t latency_ns = stamps.published_ns - stamps.received_ns;
-          latency_.add(static_cast<double>(latency_ns) * 1e-6);
-          if (latency_ns > deadline_ns) Counters::bump(counters_.deadline_misses);
-          if (latency_csv_ != nullptr)
-            std::fprintf(latency_csv_, "%llu,%lld,%lld,%lld,%lld,%.3f\n",
-                         static_cast<unsigned long long>(stamps.seq), static_cast<long long>(stamps.received_ns),
-                         static_cast<long long>(stamps.dequeued_ns), static_cast<long long>(stamps.estimated_ns),
-                         static_cast<long long>(stamps.published_ns), static_cast<double>(latency_ns) * 1e-6);
-        }
-        last_ = stamps;
-        sweeps_.recycle(slot);
+    }
+    const bool buffers_full = imu_buf_.size() == imu_buf_.capacity() || wheel_buf_.size() == wheel_buf_.capacity();
+    if (run_sweep) {
+      runEstimator(pending, pending_dequeued_ns, late);
+      pending = nullptr;
+    } else if (!imu_buf_.empty() || !wheel_buf_.empty()) {
+      runEstimator(nullptr, 0, false);  // inertial/wheel only: the high-rate pose
+    }
+    if (pending != nullptr && !buffers_full) {
+      // Waiting for coverage: sleep until the next IMU sample (or a poll period), keeping it.
+      ImuSample a;
+      if (inertial && imu_q_.popFor(a, std::chrono::microseconds(opt_.poll_ns / 1000))) {
+        imu_buf_.push_back(a);
+        newest_imu_ns_ = std::max(newest_imu_ns_, a.t_ns);
+      } else if (!inertial) {
+        std::this_thread::sleep_for(std::chrono::nanoseconds(opt_.poll_ns));
       }
     }
 
@@ -161,6 +288,7 @@ void Pipeline::estimatorLoop(std::stop_token st) {
       if (latency_csv_ != nullptr) std::fflush(latency_csv_);
     }
   }
+  if (pending != nullptr) sweeps_.recycle(pending);
 }
 
 StatusReport Pipeline::makeReport(int64_t /*now_ns*/, double period_s) {
@@ -192,6 +320,19 @@ StatusReport Pipeline::makeReport(int64_t /*now_ns*/, double period_s) {
   r.latency_max_ms = latency_.max();
   latency_.reset();
   r.last = last_;
+  for (size_t i = 0; i < stage_ms_.size(); ++i) {
+    if (stage_ms_[i].size() == 0) continue;
+    r.stages.push_back({std::string(kStageNames[i]), stage_ms_[i].percentile(50), stage_ms_[i].percentile(99)});
+    stage_ms_[i].reset();
+  }
+  r.degeneracy_min_eigenvalue = degeneracy_;
+  r.sweeps_rejected = c.sweeps_rejected;
+  for (size_t i = 1; i < rejected_by_reason_.size(); ++i)
+    if (rejected_by_reason_[i] > 0)
+      r.rejections.push_back(
+          {std::string(rejectReasonName(static_cast<SweepRejectReason>(i))), rejected_by_reason_[i]});
+  r.late_inputs = c.late_inputs;
+  r.poses_published = c.poses_published;
 
   // The estimator's own verdict, downgraded when the inputs are not healthy.
   r.state = state_;
@@ -201,6 +342,9 @@ StatusReport Pipeline::makeReport(int64_t /*now_ns*/, double period_s) {
     if (s.rate_hz == 0.0 && ready()) problems += (problems.empty() ? "" : ", ") + ("no " + s.name + " data");
   if (c.imu_overflows > prev_.imu_overflows || c.wheel_overflows > prev_.wheel_overflows)
     problems += std::string(problems.empty() ? "" : ", ") + "input queue overflow";
+  if (c.late_inputs > prev_.late_inputs)
+    problems += std::string(problems.empty() ? "" : ", ") + std::to_string(c.late_inputs - prev_.late_inputs) +
+                " sweeps without IMU/wheel coverage";
   if (!problems.empty()) {
     if (r.state == EstimatorState::kTracking) r.state = EstimatorState::kDegraded;
     r.message = r.message.empty() ? problems : r.message + "; " + problems;

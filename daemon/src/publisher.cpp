@@ -112,11 +112,37 @@ bool Publisher::publishStatus(const StatusReport& r) {
   msg.latency_p95_ms = r.latency_p95_ms;
   msg.latency_p99_ms = r.latency_p99_ms;
   msg.latency_max_ms = r.latency_max_ms;
-  msg.last_sweep_seq = r.last.seq;
-  msg.last_received_ns = r.last.received_ns;
-  msg.last_dequeued_ns = r.last.dequeued_ns;
-  msg.last_estimated_ns = r.last.estimated_ns;
-  msg.last_published_ns = r.last.published_ns;
+  const StageStamps& l = r.last;
+  msg.last_sweep_seq = l.seq;
+  msg.last_t_end_ns = l.t_end_ns;
+  msg.last_points = l.points;
+  msg.last_first_packet_ns = l.first_packet_ns;
+  msg.last_last_packet_ns = l.last_packet_ns;
+  msg.last_assembled_ns = l.assembled_ns;
+  msg.last_dequeued_ns = l.dequeued_ns;
+  msg.last_inputs_ready_ns = l.inputs_ready_ns;
+  msg.last_preprocessed_ns = l.preprocessed_ns;
+  msg.last_optimised_ns = l.optimised_ns;
+  msg.last_map_updated_ns = l.map_updated_ns;
+  msg.last_published_ns = l.published_ns;
+  msg.last_cpu_ns = l.cpu_ns;
+  const std::string outcome = l.seq == 0 ? std::string() : outcomeName(l);
+  msg.last_outcome = const_cast<char*>(outcome.c_str());
+  constexpr size_t kMaxStages = 12, kMaxRejections = 8;  // the IDL bounds
+  liwo_msg_StageTiming stages[kMaxStages]{};
+  const size_t ns = std::min(r.stages.size(), kMaxStages);
+  for (size_t i = 0; i < ns; ++i)
+    stages[i] = {const_cast<char*>(r.stages[i].name.c_str()), r.stages[i].p50_ms, r.stages[i].p99_ms};
+  msg.stages = {static_cast<uint32_t>(kMaxStages), static_cast<uint32_t>(ns), stages, false};
+  liwo_msg_Rejection rejections[kMaxRejections]{};
+  const size_t nr = std::min(r.rejections.size(), kMaxRejections);
+  for (size_t i = 0; i < nr; ++i)
+    rejections[i] = {const_cast<char*>(r.rejections[i].reason.c_str()), r.rejections[i].count};
+  msg.rejections = {static_cast<uint32_t>(kMaxRejections), static_cast<uint32_t>(nr), rejections, false};
+  msg.degeneracy_min_eigenvalue = r.degeneracy_min_eigenvalue;
+  msg.sweeps_rejected = r.sweeps_rejected;
+  msg.late_inputs = r.late_inputs;
+  msg.poses_published = r.poses_published;
   msg.message = const_cast<char*>(r.message.c_str());
   return dds_write(status_writer_, &msg) == DDS_RETCODE_OK;
 }

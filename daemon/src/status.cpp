@@ -26,10 +26,43 @@ std::string statusLine(const StatusReport& r) {
   for (const auto& s : r.sensors) line += fmt::format(" {} {:.1f} Hz", s.name, s.rate_hz);
   line += fmt::format(", latency p50 {:.1f} p99 {:.1f} ms, drops {}, misses {}", r.latency_p50_ms,
                       r.latency_p99_ms, r.sweeps_dropped, r.deadline_misses);
+  if (r.late_inputs > 0) line += fmt::format(", late inputs {}", r.late_inputs);
+  if (r.sweeps_rejected > 0) line += fmt::format(", rejected {}", r.sweeps_rejected);
   if (r.imu_overflows + r.wheel_overflows > 0)
     line += fmt::format(", QUEUE OVERFLOW imu {} wheel {}", r.imu_overflows, r.wheel_overflows);
   if (!r.message.empty()) line += ", " + r.message;
   return line;
+}
+
+std::string outcomeName(const StageStamps& s) {
+  switch (s.outcome) {
+    case SweepOutcome::kPublished:
+      return "published";
+    case SweepOutcome::kRejected:
+      return "rejected:" + std::string(s.reject_reason.empty() ? "unknown" : s.reject_reason);
+    case SweepOutcome::kLateInputs:
+      return "late_inputs";
+    case SweepOutcome::kDeadlineMiss:
+      return "deadline_miss";
+  }
+  return "?";
+}
+
+size_t formatLatencyCsvRow(const StageStamps& s, char* buf, size_t size) {
+  if (size == 0) return 0;
+  const std::string_view outcome = s.outcome == SweepOutcome::kPublished      ? "published"
+                                   : s.outcome == SweepOutcome::kLateInputs   ? "late_inputs"
+                                   : s.outcome == SweepOutcome::kDeadlineMiss ? "deadline_miss"
+                                                                              : "rejected:";
+  const std::string_view reason =
+      s.outcome != SweepOutcome::kRejected ? "" : (s.reject_reason.empty() ? "unknown" : s.reject_reason);
+  const auto r = fmt::format_to_n(buf, size - 1, "{},{},{},{},{},{},{},{},{},{},{},{},{},{}{}\n", s.seq,
+                                  s.t_end_ns, s.points, s.first_packet_ns, s.last_packet_ns, s.assembled_ns,
+                                  s.dequeued_ns, s.inputs_ready_ns, s.preprocessed_ns, s.optimised_ns,
+                                  s.map_updated_ns, s.published_ns, s.cpu_ns, outcome, reason);
+  const size_t n = std::min(r.size, size - 1);
+  buf[n] = '\0';
+  return n;
 }
 
 LatencyWindow::LatencyWindow(size_t capacity) : values_(capacity == 0 ? 1 : capacity, 0.0) {

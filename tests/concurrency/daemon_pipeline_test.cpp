@@ -4,9 +4,13 @@
 #include <gtest/gtest.h>
 
 #include <condition_variable>
+#include <filesystem>
+#include <fstream>
 #include <future>
 #include <liwo/daemon/pipeline.hpp>
+#include <liwo/daemon/threads.hpp>
 #include <mutex>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -49,6 +53,7 @@ Config lioConfig() {
   c.mode = Mode::kLio;
   c.imu.enabled = true;
   c.lidar.slices = 1;
+  c.sync.max_wait_ms = 5;  // the scripted IMU below never covers the scripted sweeps: do not wait long
   return c;
 }
 
@@ -162,7 +167,7 @@ TEST(DaemonPipeline, DeliversEveryImuSampleInOrderAndReportsReady) {
   EXPECT_EQ(last.sensors[1].received, static_cast<uint64_t>(kImu));
   bool some_latency = false;
   for (const auto& r : reports)
-    some_latency |= r.latency_max_ms > 0.0 && r.last.published_ns >= r.last.received_ns;
+    some_latency |= r.latency_max_ms > 0.0 && r.last.published_ns >= r.last.last_packet_ns;
   EXPECT_TRUE(some_latency);
 }
 
@@ -257,6 +262,247 @@ TEST(DaemonPipeline, ImuOverflowIsCountedAndReportedNotSilent) {
     flagged |= r.imu_overflows == 10 && r.state == EstimatorState::kDegraded &&
                r.message.find("input queue overflow") != std::string::npos;
   EXPECT_TRUE(flagged) << "no report flagged the overflow as degraded";
+}
+
+// One sweep [t_end - 100 ms, t_end] committed at once with its packet stamps.
+void commitSweep(SweepInlet& in, uint64_t seq, int64_t t_end_ns) {
+  SweepSlot* s = in.acquire();
+  ASSERT_NE(s, nullptr);
+  s->first_packet_ns = monotonicNs() - 1'000'000;
+  s->sweep.seq = seq;
+  s->sweep.t_begin_ns = t_end_ns - 100'000'000;
+  s->sweep.t_end_ns = t_end_ns;
+  s->sweep.points.resize(8);
+  s->received_ns = monotonicNs();
+  in.commit(s);
+}
+
+liwo::ImuSample imuAt(int64_t t_ns) {
+  liwo::ImuSample s;
+  s.t_ns = t_ns;
+  return s;
+}
+
+std::vector<std::string> splitCsv(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  std::string f;
+  while (std::getline(ss, f, ',')) out.push_back(f);
+  return out;
+}
+
+// A sweep waits until the IMU covers its end (counted on time), or until sync.max_wait_ms after its last packet
+// (counted late); meanwhile the IMU samples still reach the estimator and become poses.
+TEST(DaemonPipeline, SweepWaitsForImuCoverageThenTimesOutAsLate) {
+  NotifyLog log;
+  Notifier n([&](std::string_view s) { log.add(s); }, 0);
+  Config cfg = lioConfig();
+  cfg.sync.max_wait_ms = 60;
+  const auto csv = std::filesystem::temp_directory_path() / ("liwo_pipe_" + std::to_string(::getpid()) + ".csv");
+  cfg.logging.latency_csv = csv;
+  std::promise<void> sweep1_sent, sweep2_sent;
+  std::atomic<int64_t> covering_pushed_ns{0};
+  std::promise<void> go_sweep2;
+  struct Seen {
+    uint64_t seq;
+    int64_t newest_imu_ns;
+    int64_t called_ns;
+  };
+  std::vector<Seen> sweeps;  // estimator thread only; read after stop()
+  int64_t newest_imu = 0;
+  size_t imu_only_calls_with_data = 0;
+  size_t imu_with_sweeps = 0;
+  std::vector<liwo::daemon::OdometryOut> pose_store;
+  pose_store.reserve(100000);
+  std::atomic<uint64_t> poses_out{0};
+
+  PipelineSlots slots;
+  slots.lidar = [&](std::stop_token st, SweepInlet& in) {
+    commitSweep(in, 1, 1'000'000'000);
+    sweep1_sent.set_value();
+    go_sweep2.get_future().wait();
+    commitSweep(in, 2, 1'100'000'000);
+    sweep2_sent.set_value();
+    while (!st.stop_requested()) std::this_thread::sleep_for(1ms);
+  };
+  slots.imu = [&](std::stop_token st, SampleInlet<liwo::ImuSample>& in) {
+    for (int64_t t = 900'000'000; t < 990'000'000; t += 5'000'000) in.push(imuAt(t));
+    sweep1_sent.get_future().wait();
+    std::this_thread::sleep_for(20ms);  // the sweep must not be processed before its end is covered
+    covering_pushed_ns.store(monotonicNs());
+    in.push(imuAt(1'000'000'000));
+    in.push(imuAt(1'005'000'000));
+    sweep2_sent.get_future().wait();  // sweep 2 (t_end 1.1 s) never gets IMU past 1.005 s: it times out
+    while (!st.stop_requested()) std::this_thread::sleep_for(1ms);
+  };
+  slots.estimator = [&](const EstimatorInput& in) {
+    for (const auto& s : in.imu) newest_imu = std::max(newest_imu, s.t_ns);
+    EstimatorOutput out;
+    out.state = EstimatorState::kTracking;
+    if (in.sweep == nullptr) {
+      imu_only_calls_with_data += in.imu.empty() ? 0 : 1;
+      for (const auto& s : in.imu) {  // one pose per IMU sample, as the estimator stage does
+        liwo::daemon::OdometryOut o;
+        o.t_ns = s.t_ns;
+        pose_store.push_back(o);
+      }
+      out.poses = std::span<const liwo::daemon::OdometryOut>(pose_store.end() - static_cast<long>(in.imu.size()),
+                                                             pose_store.end());
+      return out;
+    }
+    sweeps.push_back({in.sweep->seq, newest_imu, monotonicNs()});
+    imu_with_sweeps += in.imu.size();
+    liwo::SweepReport r;
+    r.preprocess_ns = 1'000'000;
+    r.associate_ns = 1'000'000;
+    r.solve_ns = 2'000'000;
+    r.map_update_ns = 1'000'000;
+    r.degeneracy_min_eigenvalue = 12.5;
+    std::this_thread::sleep_for(6ms);  // the stage durations above really elapse
+    out.report = r;
+    liwo::daemon::OdometryOut o;
+    o.t_ns = in.sweep->t_end_ns;
+    out.odometry = o;
+    return out;
+  };
+  slots.publish = [](const OdometryOut&) { return true; };
+  slots.publish_pose = [&](const OdometryOut&) {
+    poses_out.fetch_add(1);
+    return true;
+  };
+  std::mutex reports_m;
+  std::vector<StatusReport> reports;
+  slots.report = [&](const StatusReport& r) {
+    std::lock_guard lock(reports_m);
+    reports.push_back(r);
+  };
+  Pipeline p(cfg, slots, n, smallOptions());
+  ASSERT_TRUE(p.start());
+  for (int i = 0; i < 500 && p.counters().sweeps_processed.load() < 1; ++i) std::this_thread::sleep_for(2ms);
+  ASSERT_EQ(p.counters().sweeps_processed.load(), 1u);
+  go_sweep2.set_value();
+  for (int i = 0; i < 500 && p.counters().sweeps_processed.load() < 2; ++i) std::this_thread::sleep_for(2ms);
+  ASSERT_TRUE(log.waitFor("STATUS=", 3));
+  p.stop();
+
+  ASSERT_EQ(sweeps.size(), 2u);
+  // Sweep 1: called only once the covering sample had been pushed, and it had been delivered.
+  EXPECT_GE(sweeps[0].called_ns, covering_pushed_ns.load());
+  EXPECT_GE(sweeps[0].newest_imu_ns, 1'000'000'000);
+  // Sweep 2: never covered, processed after the full wait.
+  EXPECT_LT(sweeps[1].newest_imu_ns, 1'100'000'000);
+  const CountersSnapshot c = p.counters().snapshot();
+  EXPECT_EQ(c.late_inputs, 1u);
+  EXPECT_EQ(c.sweeps_processed, 2u);
+  EXPECT_EQ(c.deadline_misses, 0u);
+  EXPECT_GE(imu_only_calls_with_data, 1u);  // IMU reached the estimator between sweeps, not only with them
+  EXPECT_EQ(poses_out.load(), pose_store.size());
+  EXPECT_EQ(c.poses_published, pose_store.size());
+  EXPECT_EQ(pose_store.size() + imu_with_sweeps, 20u);  // every IMU sample reached the estimator once
+  EXPECT_GE(pose_store.size(), 18u);                    // those before the covering one came between sweeps
+
+  std::ifstream in(csv);
+  std::string header, row1, row2, extra;
+  ASSERT_TRUE(std::getline(in, header));
+  EXPECT_EQ(header,
+            "seq,t_end_ns,points,first_packet_ns,last_packet_ns,assembled_ns,dequeued_ns,inputs_ready_ns,"
+            "preprocessed_ns,optimised_ns,map_updated_ns,published_ns,cpu_ns,outcome");
+  ASSERT_TRUE(std::getline(in, row1));
+  ASSERT_TRUE(std::getline(in, row2));
+  EXPECT_FALSE(std::getline(in, extra)) << extra;
+  for (const auto& [row, seq, outcome] :
+       {std::tuple{row1, "1", "published"}, std::tuple{row2, "2", "late_inputs"}}) {
+    const auto f = splitCsv(row);
+    ASSERT_EQ(f.size(), 14u) << row;
+    EXPECT_EQ(f[0], seq);
+    EXPECT_EQ(f[2], "8");
+    EXPECT_EQ(f[13], outcome);
+    // first_packet <= last_packet <= assembled <= dequeued <= inputs_ready <= ... <= published, none missing.
+    int64_t prev = 0;
+    for (size_t i = 3; i <= 11; ++i) {
+      const int64_t v = std::stoll(f[i]);
+      EXPECT_GT(v, 0) << "column " << i << " of " << row;
+      EXPECT_GE(v, prev) << "column " << i << " of " << row;
+      prev = v;
+    }
+    EXPECT_EQ(std::stoll(f[8]) - std::stoll(f[7]), 1'000'000);  // preprocessed = inputs_ready + preprocess
+    EXPECT_EQ(std::stoll(f[9]) - std::stoll(f[8]), 3'000'000);  // + associate + solve
+    EXPECT_EQ(std::stoll(f[10]) - std::stoll(f[9]), 1'000'000);
+    EXPECT_GE(std::stoll(f[12]), 0);  // CPU time of a sleeping estimator: small, never negative
+  }
+  // The late sweep's inputs were ready only after the full wait past its last packet.
+  const auto f2 = splitCsv(row2);
+  EXPECT_GE(std::stoll(f2[7]) - std::stoll(f2[4]), 60'000'000);
+  std::filesystem::remove(csv);
+
+  std::lock_guard lock(reports_m);
+  bool stages_seen = false, late_seen = false;
+  for (const auto& r : reports) {
+    stages_seen |= !r.stages.empty() && r.degeneracy_min_eigenvalue == 12.5;
+    late_seen |= r.late_inputs == 1 && r.message.find("without IMU/wheel coverage") != std::string::npos &&
+                 r.state == EstimatorState::kDegraded;
+  }
+  EXPECT_TRUE(stages_seen);
+  EXPECT_TRUE(late_seen);
+}
+
+TEST(DaemonPipeline, RejectedSweepsAreCountedByReasonWithTheirOutcome) {
+  NotifyLog log;
+  Notifier n([&](std::string_view s) { log.add(s); }, 0);
+  Config cfg = liwo::daemon::Config{};
+  cfg.mode = Mode::kLidar;  // no coverage to wait for
+  const auto csv = std::filesystem::temp_directory_path() / ("liwo_rej_" + std::to_string(::getpid()) + ".csv");
+  cfg.logging.latency_csv = csv;
+  PipelineSlots slots;
+  slots.lidar = [&](std::stop_token st, SweepInlet& in) {
+    for (uint64_t k = 1; k <= 3; ++k) {
+      commitSweep(in, k, static_cast<int64_t>(k) * 100'000'000);
+      std::this_thread::sleep_for(5ms);
+    }
+    while (!st.stop_requested()) std::this_thread::sleep_for(1ms);
+  };
+  slots.estimator = [&](const EstimatorInput& in) {
+    EstimatorOutput out;
+    if (in.sweep == nullptr) return out;
+    if (in.sweep->seq == 2) {
+      out.reject_reason = liwo::SweepRejectReason::kTooFewPoints;
+      out.report = liwo::SweepReport{};
+      return out;
+    }
+    out.odometry = liwo::daemon::OdometryOut{};
+    return out;
+  };
+  slots.publish = [](const OdometryOut&) { return true; };
+  std::mutex reports_m;
+  std::vector<StatusReport> reports;
+  slots.report = [&](const StatusReport& r) {
+    std::lock_guard lock(reports_m);
+    reports.push_back(r);
+  };
+  Pipeline p(cfg, slots, n, smallOptions());
+  ASSERT_TRUE(p.start());
+  for (int i = 0; i < 500 && p.counters().sweeps_processed.load() < 3; ++i) std::this_thread::sleep_for(2ms);
+  ASSERT_TRUE(log.waitFor("STATUS=", 2));
+  p.stop();
+  EXPECT_EQ(p.counters().sweeps_rejected.load(), 1u);
+  std::ifstream in(csv);
+  std::string line;
+  std::vector<std::string> outcomes;
+  std::getline(in, line);
+  while (std::getline(in, line)) outcomes.push_back(splitCsv(line).back());
+  EXPECT_EQ(
+      outcomes,
+      (std::vector<std::string>{
+          "published", "rejected:" + std::string(liwo::rejectReasonName(liwo::SweepRejectReason::kTooFewPoints)),
+          "published"}));
+  std::filesystem::remove(csv);
+  std::lock_guard lock(reports_m);
+  ASSERT_FALSE(reports.empty());
+  const StatusReport& last = reports.back();
+  EXPECT_EQ(last.sweeps_rejected, 1u);
+  ASSERT_EQ(last.rejections.size(), 1u);
+  EXPECT_EQ(last.rejections[0].reason, liwo::rejectReasonName(liwo::SweepRejectReason::kTooFewPoints));
+  EXPECT_EQ(last.rejections[0].count, 1u);
 }
 
 }  // namespace

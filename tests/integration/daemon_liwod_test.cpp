@@ -1,7 +1,11 @@
 // The installed programs as a user meets them: liwod --check-config answers OK or names the errors (exit
-// 0/1); liwod refuses to run while this build lacks the estimator/drivers (exit 69, says so); an invalid
-// config at start is exit 78; liwo-echo records published odometry to TUM; the systemd units verify.
+// 0/1); liwod runs on loopback and stops cleanly on SIGTERM; a busy port or a missing CAN interface is a critical
+// error naming the key (exit 1); an invalid config at start is exit 78; liwo-echo records published odometry to
+// TUM; the systemd units verify.
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -98,13 +102,85 @@ TEST_F(DaemonProgramTest, InvalidConfigAtStartIsExitCode78) {
   EXPECT_NE(r.output.find("mode: must be one of lidar, lio, liwo"), std::string::npos) << r.output;
 }
 
-TEST_F(DaemonProgramTest, RefusesToRunWithoutRealEstimatorAndDrivers) {
+// A UDP port on 127.0.0.1 that is free now (bound and released), or held while `hold` is true.
+struct UdpPort {
+  int fd = -1;
+  uint16_t port = 0;
+  explicit UdpPort(bool hold) {
+    fd = ::socket(AF_INET, SOCK_DGRAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    if (::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0) {
+      socklen_t len = sizeof a;
+      ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+      port = ntohs(a.sin_port);
+    }
+    if (!hold) close();
+  }
+  void close() {
+    if (fd >= 0) ::close(fd);
+    fd = -1;
+  }
+  ~UdpPort() { close(); }
+};
+
+int testDomain() {
+  return 100 + static_cast<int>(getpid() % 100);
+}
+
+TEST_F(DaemonProgramTest, RunsOnLoopbackAndStopsCleanlyOnSigterm) {
   ASSERT_TRUE(fs::exists(liwod_));
-  // Until the lead wires the drivers and the estimator in, liwod must say so and fail, never fake output.
+  UdpPort lidar(false);
+  ASSERT_NE(lidar.port, 0);
+  const fs::path cfg = write(
+      "lidar.yaml", "mode: lidar\nsensors: {lidar: {model: VLP-16, bind_address: 127.0.0.1, port: " +
+                        std::to_string(lidar.port) + "}}\ndds: {domain: " + std::to_string(testDomain()) + "}\n");
+  const auto t0 = std::chrono::steady_clock::now();
+  // --preserve-status: the exit code is liwod's own after SIGTERM, not timeout's.
   const RunResult r =
-      run(liwod_.string() + " --config " + (liwo::test::sourceDir() / "config/liwod.yaml").string());
-  EXPECT_EQ(r.exit_code, 69) << r.output;
-  EXPECT_NE(r.output.find("refusing to run"), std::string::npos) << r.output;
+      run("timeout --preserve-status -s TERM 1.5 " + liwod_.string() + " --config " + cfg.string());
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("liwod starting: mode lidar"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("stopped: 0 sweeps processed"), std::string::npos) << r.output;
+  EXPECT_LT(wall_s, 1.5 + 1.0) << "shutdown took longer than 1 s";
+}
+
+TEST_F(DaemonProgramTest, SocketInUseIsACriticalErrorNamingTheKey) {
+  ASSERT_TRUE(fs::exists(liwod_));
+  UdpPort taken(true);
+  ASSERT_NE(taken.port, 0);
+  const fs::path cfg =
+      write("busy.yaml", "mode: lidar\nsensors: {lidar: {model: VLP-16, bind_address: 127.0.0.1, port: " +
+                             std::to_string(taken.port) + "}}\n");
+  const RunResult r = run(liwod_.string() + " --config " + cfg.string());
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("critical"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("sensors.lidar"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(std::to_string(taken.port)), std::string::npos) << r.output;
+}
+
+TEST_F(DaemonProgramTest, MissingCanInterfaceIsACriticalErrorNamingTheKey) {
+  ASSERT_TRUE(fs::exists(liwod_));
+  UdpPort lidar(false), imu(false);
+  const std::string dbc = (liwo::test::sourceDir() / "config/dbc/liwo_wheel.dbc").string();
+  const fs::path cfg =
+      write("nocan.yaml", "mode: liwo\nsensors:\n  lidar: {model: VLP-16, bind_address: 127.0.0.1, port: " +
+                              std::to_string(lidar.port) + "}\n  imu: {port: " + std::to_string(imu.port) +
+                              ", bind_address: 127.0.0.1}\n"
+                              "  can:\n    iface: liwonocan7\n    dbc: " +
+                              dbc +
+                              "\n    wheel: {kind: pulse, left: {message: WHEEL_PULSES, signal: "
+                              "PULSE_RL}, right: {message: WHEEL_PULSES, signal: PULSE_RR}, "
+                              "ticks_per_rev: 96, diameter_left_m: 0.65, diameter_right_m: 0.65, "
+                              "track_width_m: 1.6}\nextrinsics:\n  T_imu_lidar: {xyz: [0, 0, 0], "
+                              "rpy_deg: [0, 0, 0]}\n  T_imu_wheel: {xyz: [0, 0, 0], rpy_deg: [0, 0, "
+                              "0]}\n");
+  const RunResult r = run(liwod_.string() + " --config " + cfg.string());
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("critical"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("sensors.can.iface"), std::string::npos) << r.output;
 }
 
 TEST_F(DaemonProgramTest, EchoRecordsOdometryAsTum) {

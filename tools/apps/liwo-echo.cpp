@@ -79,7 +79,35 @@ void show(TopicKind kind, const void* sample, std::FILE* tum) {
     for (uint32_t i = 0; i < m.sensors._length; ++i)
       std::printf(" | %s %.1f Hz q %u/%u", m.sensors._buffer[i].name, m.sensors._buffer[i].rate_hz,
                   m.sensors._buffer[i].queue_depth, m.sensors._buffer[i].queue_capacity);
+    std::printf(" | rejected %llu late %llu poses %llu degeneracy %.1f",
+                static_cast<unsigned long long>(m.sweeps_rejected), static_cast<unsigned long long>(m.late_inputs),
+                static_cast<unsigned long long>(m.poses_published), m.degeneracy_min_eigenvalue);
+    for (uint32_t i = 0; i < m.rejections._length; ++i)
+      std::printf(" %s=%llu", m.rejections._buffer[i].reason,
+                  static_cast<unsigned long long>(m.rejections._buffer[i].count));
     std::printf("%s%s\n", m.message[0] != '\0' ? " | " : "", m.message);
+    if (m.last_sweep_seq != 0) {
+      // The last sweep through the stages, relative to its last packet (ms; '-' = stage not reached).
+      const auto rel = [&](long long t) {
+        return t == 0 ? std::string("-")
+                      : fmt::format("{:.2f}", static_cast<double>(t - m.last_last_packet_ns) * 1e-6);
+      };
+      std::printf(
+          "  last sweep %llu (%llu points, %s): assembled %s dequeued %s inputs %s preprocessed %s "
+          "optimised %s map %s published %s ms, cpu %.2f ms\n",
+          static_cast<unsigned long long>(m.last_sweep_seq), static_cast<unsigned long long>(m.last_points),
+          m.last_outcome, rel(m.last_assembled_ns).c_str(), rel(m.last_dequeued_ns).c_str(),
+          rel(m.last_inputs_ready_ns).c_str(), rel(m.last_preprocessed_ns).c_str(),
+          rel(m.last_optimised_ns).c_str(), rel(m.last_map_updated_ns).c_str(), rel(m.last_published_ns).c_str(),
+          static_cast<double>(m.last_cpu_ns) * 1e-6);
+    }
+    if (m.stages._length > 0) {
+      std::printf("  stages p50/p99 ms:");
+      for (uint32_t i = 0; i < m.stages._length; ++i)
+        std::printf(" %s %.2f/%.2f", m.stages._buffer[i].name, m.stages._buffer[i].p50_ms,
+                    m.stages._buffer[i].p99_ms);
+      std::printf("\n");
+    }
   }
   std::fflush(stdout);
 }

@@ -20,6 +20,9 @@ struct CountersSnapshot {
   uint64_t wheel_overflows = 0;
   uint64_t deadline_misses = 0;
   uint64_t publish_errors = 0;
+  uint64_t late_inputs = 0;  // sweeps whose IMU/wheel data did not cover them within sync.max_wait_ms
+  uint64_t sweeps_rejected = 0;
+  uint64_t poses_published = 0;
 };
 
 struct Counters {
@@ -36,14 +39,18 @@ struct Counters {
   std::atomic<uint64_t> wheel_overflows{0};
   std::atomic<uint64_t> deadline_misses{0};
   std::atomic<uint64_t> publish_errors{0};
+  std::atomic<uint64_t> late_inputs{0};
+  std::atomic<uint64_t> sweeps_rejected{0};
+  std::atomic<uint64_t> poses_published{0};
 
   static void bump(std::atomic<uint64_t>& c, uint64_t n = 1) { c.fetch_add(n, std::memory_order_relaxed); }
 
   CountersSnapshot snapshot() const {
     const auto r = [](const std::atomic<uint64_t>& c) { return c.load(std::memory_order_relaxed); };
-    return {r(lidar_packets),   r(lidar_rejected),  r(sweeps_received), r(sweeps_dropped), r(sweeps_processed),
-            r(imu_received),    r(imu_rejected),    r(imu_overflows),   r(wheel_received), r(wheel_rejected),
-            r(wheel_overflows), r(deadline_misses), r(publish_errors)};
+    return {r(lidar_packets),    r(lidar_rejected), r(sweeps_received), r(sweeps_dropped),
+            r(sweeps_processed), r(imu_received),   r(imu_rejected),    r(imu_overflows),
+            r(wheel_received),   r(wheel_rejected), r(wheel_overflows), r(deadline_misses),
+            r(publish_errors),   r(late_inputs),    r(sweeps_rejected), r(poses_published)};
   }
 };
 

@@ -2,8 +2,11 @@
 // The daemon's thread layout: receiver threads -> SPSC queues -> estimator thread -> publisher. The stages are
 // slots (std::function) filled by whoever owns that code (drivers, core estimator, DDS publisher); the
 // pipeline owns the threads, queues, counters, timing, systemd notifications and the status report.
+#include <array>
 #include <cstdio>
 #include <functional>
+#include <liwo/core/estimator.hpp>
+#include <liwo/core/sweep_report.hpp>
 #include <liwo/core/types.hpp>
 #include <liwo/daemon/config.hpp>
 #include <liwo/daemon/counters.hpp>
@@ -19,6 +22,10 @@
 #include <vector>
 
 namespace liwo::daemon {
+
+// The per-stage durations the status topic reports, in this order.
+inline constexpr std::array<std::string_view, 9> kStageNames = {
+    "assemble", "queue", "sync_wait", "preprocess", "optimise", "map_update", "publish", "end_to_end", "cpu"};
 
 // What a LiDAR receiver thread uses: buffers for sweeps plus the counters it must keep.
 class SweepInlet {
@@ -58,7 +65,8 @@ struct Inlets {
 };
 
 // One estimator call: a sweep (or nullptr when only inertial/wheel data arrived meanwhile) plus every IMU and
-// wheel sample received since the previous call, in arrival order.
+// wheel sample received since the previous call, in arrival order. A sweep is handed over once the samples
+// given so far cover its end (IMU in lio/liwo, wheel in liwo), or after sync.max_wait_ms (late inputs).
 struct EstimatorInput {
   const Sweep* sweep = nullptr;
   std::span<const ImuSample> imu;
@@ -67,8 +75,14 @@ struct EstimatorInput {
 
 struct EstimatorOutput {
   EstimatorState state = EstimatorState::kInitialising;
-  std::optional<OdometryOut> odometry;  // set when this call produced a state to publish
-  std::string message;                  // optional note for the status report
+  std::optional<OdometryOut> odometry;  // set when this call produced a sweep state to publish
+  // High-rate poses (IMU-propagated between sweeps), oldest first, for the pose topic. Points into the
+  // estimator's own storage, valid until its next call.
+  std::span<const OdometryOut> poses;
+  // Sweep calls only: the core's report (stage durations, degeneracy) and why the sweep was refused.
+  std::optional<SweepReport> report;
+  SweepRejectReason reject_reason = SweepRejectReason::kNone;  // kNone = accepted
+  std::string message;                                         // optional note for the status report
 };
 
 struct PipelineSlots {
@@ -78,8 +92,9 @@ struct PipelineSlots {
   std::function<void(std::stop_token, SampleInlet<WheelSample>&)> wheel;
   // Called on the estimator thread.
   std::function<EstimatorOutput(const EstimatorInput&)> estimator;
-  std::function<bool(const OdometryOut&)> publish;  // odometry and pose; false = write failed
-  std::function<void(const StatusReport&)> report;  // every report period
+  std::function<bool(const OdometryOut&)> publish;       // sweep odometry; false = write failed
+  std::function<bool(const OdometryOut&)> publish_pose;  // optional: high-rate pose topic
+  std::function<void(const StatusReport&)> report;       // every report period
 };
 
 struct PipelineOptions {
@@ -89,6 +104,7 @@ struct PipelineOptions {
   size_t wheel_capacity = 4096;  // > 20 s at 200 Hz
   int64_t report_period_ns = 1'000'000'000;
   int64_t wait_timeout_ns = 20'000'000;  // estimator wake-up without data: stop checks, watchdog, reports
+  int64_t poll_ns = 1'000'000;           // lio/liwo: how often new IMU samples are looked for (pose rate)
 };
 
 class Pipeline {
@@ -110,6 +126,11 @@ class Pipeline {
 
  private:
   void estimatorLoop(std::stop_token st);
+  // Pops what the IMU and wheel receivers produced into the local buffers; tracks the newest sample times.
+  void drainInputs();
+  bool inputsCover(int64_t t_ns) const;
+  void runEstimator(SweepSlot* slot, int64_t dequeued_ns, bool late);
+  void finishSweep(StageStamps& st, const EstimatorOutput& out);
   bool sensorsSeen() const;
   StatusReport makeReport(int64_t now_ns, double period_s);
 
@@ -125,7 +146,15 @@ class Pipeline {
   std::vector<std::jthread> threads_;
   std::atomic<bool> ready_{false};
   // Estimator-thread state.
+  std::vector<ImuSample> imu_buf_;
+  std::vector<WheelSample> wheel_buf_;
+  int64_t newest_imu_ns_ = INT64_MIN;
+  int64_t newest_wheel_ns_ = INT64_MIN;
   LatencyWindow latency_;
+  // Per-stage durations of the report period, in the order of kStageNames (status.cpp).
+  std::array<LatencyWindow, 9> stage_ms_;
+  std::array<uint64_t, 8> rejected_by_reason_{};  // indexed by SweepRejectReason
+  double degeneracy_ = 0.0;
   EstimatorState state_ = EstimatorState::kInitialising;
   std::string estimator_message_;
   StageStamps last_;

@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <liwo/daemon/config.hpp>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace liwo::daemon {
@@ -19,13 +20,48 @@ struct SensorReport {
   uint32_t queue_capacity = 0;
 };
 
-// CLOCK_MONOTONIC stamps of one sweep along the pipeline.
+// What became of one sweep (the latency CSV's outcome column).
+enum class SweepOutcome { kPublished, kRejected, kLateInputs, kDeadlineMiss };
+
+// CLOCK_MONOTONIC stamps of one sweep along the pipeline (0 = stage not reached); the latency CSV's row.
 struct StageStamps {
   uint64_t seq = 0;
-  int64_t received_ns = 0;   // last packet of the sweep arrived
-  int64_t dequeued_ns = 0;   // estimator took it
-  int64_t estimated_ns = 0;  // estimator returned
-  int64_t published_ns = 0;  // odometry written
+  int64_t t_end_ns = 0;  // sweep end on the estimator clock
+  uint64_t points = 0;
+  int64_t first_packet_ns = 0;  // first packet of the sweep arrived
+  int64_t last_packet_ns = 0;   // last packet of the sweep arrived
+  int64_t assembled_ns = 0;     // the sweep was complete in its buffer
+  int64_t dequeued_ns = 0;      // the estimator thread took it
+  int64_t inputs_ready_ns = 0;  // IMU/wheel data covered it (or sync.max_wait_ms ran out); estimator called
+  int64_t preprocessed_ns = 0;  // inputs_ready + the core's preprocess duration
+  int64_t optimised_ns = 0;     // + associate + solve
+  int64_t map_updated_ns = 0;   // + map update
+  int64_t published_ns = 0;     // odometry written
+  int64_t cpu_ns = 0;           // estimator thread CPU time of this sweep
+  SweepOutcome outcome = SweepOutcome::kPublished;
+  std::string_view reject_reason;  // core's rejectReasonName when outcome is kRejected (static storage)
+};
+
+// The latency CSV's header line (without newline) and one row; the column order is a contract with
+// liwo-latency (notes: session 2).
+inline constexpr std::string_view kLatencyCsvHeader =
+    "seq,t_end_ns,points,first_packet_ns,last_packet_ns,assembled_ns,dequeued_ns,inputs_ready_ns,preprocessed_ns,"
+    "optimised_ns,map_updated_ns,published_ns,cpu_ns,outcome";
+// Writes one CSV row with its newline into buf (NUL-terminated, truncated to size-1); returns its length.
+// No allocation: it runs once per sweep on the estimator thread.
+size_t formatLatencyCsvRow(const StageStamps& s, char* buf, size_t size);
+std::string outcomeName(const StageStamps& s);  // published | rejected:<reason> | late_inputs | deadline_miss
+
+// Stage durations over one report period (ms): p50 and p99.
+struct StagePercentiles {
+  std::string name;  // assemble, queue, sync_wait, preprocess, optimise, map_update, publish, end_to_end, cpu
+  double p50_ms = 0.0;
+  double p99_ms = 0.0;
+};
+
+struct RejectionCount {
+  std::string reason;  // core's rejectReasonName
+  uint64_t count = 0;  // since start
 };
 
 struct StatusReport {
@@ -43,6 +79,12 @@ struct StatusReport {
   double latency_p99_ms = 0.0;
   double latency_max_ms = 0.0;
   StageStamps last;
+  std::vector<StagePercentiles> stages;    // over the last report period
+  double degeneracy_min_eigenvalue = 0.0;  // of the last accepted sweep (SweepReport)
+  uint64_t sweeps_rejected = 0;
+  std::vector<RejectionCount> rejections;  // non-zero reasons only
+  uint64_t late_inputs = 0;                // sweeps processed without IMU/wheel coverage after sync.max_wait_ms
+  uint64_t poses_published = 0;            // high-rate pose topic, since start
   std::string message;
 };
 

@@ -1,0 +1,159 @@
+// Estimator stage: core results -> daemon outputs. The high-rate pose is a plain strapdown integration of each
+// IMU sample on top of the last optimised end state (the same model as the core's prediction, without
+// covariance); when a sweep is optimised the pose jumps to the corrected state re-propagated to the newest
+// sample, so its time stamps keep increasing.
+#include <time.h>
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+#include <liwo/core/so3.hpp>
+#include <liwo/daemon/estimator_stage.hpp>
+
+namespace liwo::daemon {
+namespace {
+
+int64_t monotonicClockNs() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+EstimatorState fromCore(EstimatorStatus s) {
+  switch (s) {
+    case EstimatorStatus::kInitialising:
+      return EstimatorState::kInitialising;
+    case EstimatorStatus::kTracking:
+      return EstimatorState::kTracking;
+    case EstimatorStatus::kDegraded:
+      return EstimatorState::kDegraded;
+  }
+  return EstimatorState::kLost;
+}
+
+// Row-major 6x6 into the ROS array.
+std::array<double, 36> toArray(const Eigen::Matrix<double, 6, 6>& m) {
+  std::array<double, 36> a{};
+  for (int r = 0; r < 6; ++r)
+    for (int c = 0; c < 6; ++c) a[static_cast<size_t>(r * 6 + c)] = m(r, c);
+  return a;
+}
+
+constexpr size_t kMaxBufferedImu = 4096;  // > 4 s at 1 kHz between two sweeps
+constexpr size_t kMaxPosesPerCall = 8192;
+
+}  // namespace
+
+EstimatorStage::EstimatorStage(const Config& cfg)
+    : cfg_(cfg), est_(cfg.estimator, monotonicClockNs), inertial_(cfg.mode != Mode::kLidar) {
+  since_end_.reserve(kMaxBufferedImu);
+  poses_.reserve(kMaxPosesPerCall);
+}
+
+void EstimatorStage::propagate(const ImuSample& s) {
+  if (s.t_ns <= hr_.t_ns) return;
+  const double dt = static_cast<double>(s.t_ns - hr_.t_ns) * 1e-9;
+  const Eigen::Vector3d g = est_.config().inertial.gravity_w;  // the static initialisation's gravity
+  const Eigen::Vector3d w = s.gyro_radps - hr_.bg;
+  const Eigen::Vector3d a_w = hr_.q * (s.acc_mps2 - hr_.ba) + g;
+  hr_.p += hr_.v * dt + 0.5 * a_w * dt * dt;
+  hr_.v += a_w * dt;
+  hr_.q = (hr_.q * so3::expQ(w * dt)).normalized();
+  hr_.t_ns = s.t_ns;
+  hr_gyro_ = s.gyro_radps;
+}
+
+OdometryOut EstimatorStage::poseOut() const {
+  return toOdometry(hr_, hr_gyro_);
+}
+
+void EstimatorStage::addImu(const ImuSample& s) {
+  est_.addImu(s);
+  if (!inertial_ || (!since_end_.empty() && s.t_ns <= since_end_.back().t_ns)) return;
+  // Bounded without allocating: only before the first sweep (or after a very long pause) does it fill up.
+  if (since_end_.size() == since_end_.capacity())
+    since_end_.erase(since_end_.begin(), since_end_.begin() + static_cast<std::ptrdiff_t>(since_end_.size() / 2));
+  since_end_.push_back(s);
+  if (!have_end_ || s.t_ns <= hr_.t_ns) return;
+  propagate(s);
+  if (poses_.size() < poses_.capacity() && hr_.t_ns > last_pose_t_ns_) {
+    poses_.push_back(poseOut());
+    last_pose_t_ns_ = hr_.t_ns;
+  }
+}
+
+void EstimatorStage::processSweep(const Sweep& sweep, EstimatorOutput& out) {
+  const SweepResult r = est_.processSweep(sweep);
+  out.report = r.report;
+  out.reject_reason = r.accepted ? SweepRejectReason::kNone : r.reason;
+  if (!r.accepted) {
+    if (r.reason == SweepRejectReason::kWaitingForInit) {
+      state_ = EstimatorState::kInitialising;
+    } else if (state_ != EstimatorState::kInitialising || have_end_) {
+      ++consecutive_rejections_;
+      if (consecutive_rejections_ >= kLostAfterRejections) state_ = EstimatorState::kLost;
+    }
+    out.message = std::string("sweep rejected: ") + std::string(rejectReasonName(r.reason));
+    return;
+  }
+  consecutive_rejections_ = 0;
+  state_ = fromCore(r.status);
+  const NavState& end = r.state.end;
+  const double sweep_s = std::max(1e-3, static_cast<double>(sweep.t_end_ns - sweep.t_begin_ns) * 1e-9);
+
+  // Angular rate at the end: the newest gyro sample not after t_end (LiDAR mode: the sweep's own rotation).
+  Eigen::Vector3d gyro = end.bg;
+  if (inertial_) {
+    for (const ImuSample& s : since_end_)
+      if (s.t_ns <= end.t_ns) gyro = s.gyro_radps;
+    if (since_end_.empty() || since_end_.front().t_ns > end.t_ns) gyro = hr_gyro_;
+  } else {
+    gyro = so3::logQ(r.state.begin.q.conjugate() * end.q) / sweep_s + end.bg;
+  }
+  OdometryOut odom = toOdometry(end, gyro);
+  odom.pose_cov = toArray(r.covariance_end);  // [p, theta] = ROS's (x y z rx ry rz)
+  // Twist covariance (diagonal, approximate): the velocity follows from two poses a sweep apart; the angular
+  // rate is one gyro sample (white noise over the IMU period) or, LiDAR-only, a rotation over the sweep.
+  Eigen::Matrix<double, 6, 6> tw = Eigen::Matrix<double, 6, 6>::Zero();
+  for (int i = 0; i < 3; ++i) {
+    tw(i, i) = 2.0 * r.covariance_end(i, i) / (sweep_s * sweep_s);
+    tw(3 + i, 3 + i) = 2.0 * r.covariance_end(3 + i, 3 + i) / (sweep_s * sweep_s);
+  }
+  if (inertial_) {
+    const double imu_dt = 1.0 / 200.0;
+    const double sigma = cfg_.noise.gyro_noise_density / std::sqrt(imu_dt);
+    for (int i = 3; i < 6; ++i) tw(i, i) = sigma * sigma;
+  }
+  odom.twist_cov = toArray(tw);
+  out.odometry = odom;
+
+  if (!inertial_) {  // no IMU: the pose topic carries the sweep poses
+    poses_.push_back(odom);
+    return;
+  }
+  // Restart the high-rate state at the optimised end and catch up with the samples already past it.
+  const auto first_after =
+      std::find_if(since_end_.begin(), since_end_.end(), [&](const ImuSample& s) { return s.t_ns > end.t_ns; });
+  since_end_.erase(since_end_.begin(), first_after);
+  hr_ = end;
+  hr_gyro_ = gyro;
+  have_end_ = true;
+  for (const ImuSample& s : since_end_) propagate(s);
+  if (poses_.size() < poses_.capacity() && hr_.t_ns > last_pose_t_ns_) {
+    poses_.push_back(poseOut());
+    last_pose_t_ns_ = hr_.t_ns;
+  }
+}
+
+EstimatorOutput EstimatorStage::operator()(const EstimatorInput& in) {
+  poses_.clear();
+  EstimatorOutput out;
+  for (const ImuSample& s : in.imu) addImu(s);
+  for (const WheelSample& w : in.wheel) est_.addWheel(w);
+  if (in.sweep != nullptr) processSweep(*in.sweep, out);
+  out.poses = poses_;
+  out.state = state_;
+  return out;
+}
+
+}  // namespace liwo::daemon

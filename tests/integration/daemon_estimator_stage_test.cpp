@@ -1,0 +1,145 @@
+// liwod's estimator stage on a simulated drive (urban_loop, 10 s), driven the way the pipeline drives it: each
+// IMU sample in its own call (IMU-rate poses), each sweep once the IMU covers its end. The sweep odometry and the
+// high-rate poses must follow the ground truth, and the pose stream must be continuous.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <liwo/daemon/estimator_stage.hpp>
+#include <liwo/tools/metrics.hpp>
+#include <liwo/tools/recording_reader.hpp>
+#include <liwo/tools/sim_recorder.hpp>
+#include <liwo/tools/trajectory.hpp>
+
+#include "test_data.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace liwo;
+using liwo::daemon::EstimatorInput;
+using liwo::daemon::EstimatorOutput;
+using liwo::daemon::EstimatorStage;
+using liwo::daemon::EstimatorState;
+using liwo::daemon::OdometryOut;
+
+eval::StampedPose stamped(const OdometryOut& o) {
+  return {1e-9 * static_cast<double>(o.t_ns), o.p, o.q};
+}
+
+class DaemonEstimatorStageTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = fs::temp_directory_path() / ("liwo_estimator_stage_test_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    sim::SimOptions opt;
+    opt.seed = 1;
+    opt.duration_s = 10.0;
+    opt.out_dir = dir_;
+    opt.dbc_path = test::sourceDir() / "config/dbc/liwo_wheel.dbc";
+    opt.generator = "estimator stage test";
+    sim::runSimulation(sim::loadScene("urban_loop"), opt);
+  }
+  static void TearDownTestSuite() { fs::remove_all(dir_); }
+  static fs::path dir_;
+};
+fs::path DaemonEstimatorStageTest::dir_;
+
+TEST_F(DaemonEstimatorStageTest, PosesFollowTheGroundTruthAtImuRate) {
+  RecordingReader rec(dir_);
+  daemon::Config cfg;
+  cfg.mode = Mode::kLio;
+  cfg.estimator.mode = Mode::kLio;
+  cfg.estimator.extrinsics = recordingExtrinsics(rec.manifest());
+  cfg.extrinsics = cfg.estimator.extrinsics;
+  EstimatorStage stage(cfg);
+
+  const auto& imu = rec.imu();
+  std::vector<OdometryOut> odometry, poses;
+  std::vector<EstimatorState> states;
+  size_t next = 0, sweeps = 0, rejected = 0;
+  Sweep sweep;
+  while (rec.nextSweep(sweep)) {
+    ++sweeps;
+    // Between sweeps: one call per IMU sample up to the sweep's end.
+    while (next < imu.size() && imu[next].t_ns < sweep.t_end_ns) {
+      const EstimatorOutput out = stage({nullptr, {&imu[next], 1}, {}});
+      EXPECT_FALSE(out.odometry);
+      EXPECT_FALSE(out.report);
+      poses.insert(poses.end(), out.poses.begin(), out.poses.end());
+      ++next;
+    }
+    // The sample that covers the end comes with the sweep, as the pipeline's coverage wait delivers it.
+    const std::span<const ImuSample> covering =
+        next < imu.size() ? std::span<const ImuSample>(&imu[next++], 1) : std::span<const ImuSample>();
+    const EstimatorOutput out = stage({&sweep, covering, {}});
+    ASSERT_TRUE(out.report);
+    states.push_back(out.state);
+    poses.insert(poses.end(), out.poses.begin(), out.poses.end());
+    if (out.reject_reason != SweepRejectReason::kNone) {
+      // The first second stands still for the static initialisation; nothing else may be refused.
+      if (out.reject_reason != SweepRejectReason::kWaitingForInit)
+        ++rejected;
+      else
+        EXPECT_EQ(out.state, EstimatorState::kInitialising);
+      EXPECT_FALSE(out.odometry);
+      continue;
+    }
+    ASSERT_TRUE(out.odometry);
+    EXPECT_EQ(out.odometry->t_ns, sweep.t_end_ns);
+    // Covariances: symmetric with a positive diagonal.
+    for (int i = 0; i < 6; ++i) {
+      EXPECT_GT(out.odometry->pose_cov[static_cast<size_t>(i * 7)], 0.0);
+      EXPECT_GT(out.odometry->twist_cov[static_cast<size_t>(i * 7)], 0.0);
+      for (int j = 0; j < 6; ++j)
+        EXPECT_NEAR(out.odometry->pose_cov[static_cast<size_t>(i * 6 + j)],
+                    out.odometry->pose_cov[static_cast<size_t>(j * 6 + i)], 1e-9);
+    }
+    odometry.push_back(*out.odometry);
+  }
+  ASSERT_GE(sweeps, 90u);
+  EXPECT_EQ(rejected, 0u);
+  EXPECT_GE(odometry.size(), sweeps - 15);
+  EXPECT_EQ(states.back(), EstimatorState::kTracking);
+  EXPECT_EQ(stage.state(), EstimatorState::kTracking);
+
+  const eval::Trajectory gt = eval::readTum(dir_ / "ground_truth.tum");
+  eval::Trajectory est_odom, est_pose;
+  for (const auto& o : odometry) est_odom.push_back(stamped(o));
+  for (const auto& o : poses) est_pose.push_back(stamped(o));
+  const eval::Association odom_pairs = eval::associate(gt, est_odom, 0.02);
+  ASSERT_EQ(odom_pairs.est_index.size(), est_odom.size());
+  const eval::AteResult ate = eval::computeAte(odom_pairs.gt, odom_pairs.est, eval::AlignMode::kSE3);
+  EXPECT_LT(ate.trans_m.rmse, 0.05) << "sweep odometry ATE";
+  // The high-rate poses, with the odometry's alignment (no refit): dead reckoning over < 0.1 s stays close.
+  const eval::Trajectory pose_in_gt = eval::transformed(est_pose, ate.alignment);
+  const eval::Association assoc = eval::associate(gt, pose_in_gt, 0.02);
+  ASSERT_GT(assoc.est_index.size(), poses.size() / 2);
+  double worst_m = 0.0, sum2 = 0.0;
+  for (size_t k = 0; k < assoc.est_index.size(); ++k) {
+    const double e = (assoc.gt[k].p - assoc.est[k].p).norm();
+    worst_m = std::max(worst_m, e);
+    sum2 += e * e;
+  }
+  const double rmse = std::sqrt(sum2 / static_cast<double>(assoc.est_index.size()));
+  EXPECT_LT(rmse, 0.05) << "high-rate pose RMSE";
+  EXPECT_LT(worst_m, 0.2) << "high-rate pose worst error";
+
+  // Continuity: strictly increasing stamps, no gap longer than a few IMU periods once tracking, small steps.
+  ASSERT_GT(poses.size(), 1500u);  // 200 Hz over most of the 10 s
+  const double imu_dt_s = 1.0 / rec.manifest().imu.rate_hz;
+  double max_gap_s = 0.0, max_step_m = 0.0;
+  for (size_t k = 1; k < poses.size(); ++k) {
+    ASSERT_GT(poses[k].t_ns, poses[k - 1].t_ns) << "pose " << k;
+    max_gap_s = std::max(max_gap_s, 1e-9 * static_cast<double>(poses[k].t_ns - poses[k - 1].t_ns));
+    max_step_m = std::max(max_step_m, (poses[k].p - poses[k - 1].p).norm());
+  }
+  EXPECT_LE(max_gap_s, 2.5 * imu_dt_s);
+  EXPECT_LT(max_step_m, 0.3);  // ~12 m/s x 5 ms plus a sweep correction
+  std::printf(
+      "sweeps %zu, odometry ATE %.3f m, pose RMSE %.3f m (worst %.3f), %zu poses, max gap %.1f ms, "
+      "max step %.3f m\n",
+      sweeps, ate.trans_m.rmse, rmse, worst_m, poses.size(), max_gap_s * 1e3, max_step_m);
+}
+
+}  // namespace
