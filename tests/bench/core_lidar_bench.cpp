@@ -16,6 +16,7 @@
 #include "liwo/core/so3.hpp"
 #include "liwo/core/voxel_map.hpp"
 #include "liwo/tools/kitti.hpp"
+#include "liwo/tools/recording_reader.hpp"
 
 namespace {
 using namespace liwo;
@@ -99,6 +100,49 @@ double percentile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
 }
 
+// A recording (liwo-sim or liwo-record) replayed into the estimator as liwo-run does: IMU and wheel samples up to
+// each sweep's end (plus one) before the sweep. Chosen by LIWO_BENCH_RECORDING (skipped when unset), mode by
+// LIWO_BENCH_MODE (default liwo), at most LIWO_BENCH_SWEEPS sweeps (default 200) kept in memory.
+struct RecordingStep {
+  std::vector<ImuSample> imu;
+  std::vector<WheelSample> wheel;
+  Sweep sweep;
+};
+struct RecordingData {
+  Extrinsics extrinsics;
+  Mode mode = Mode::kLiwo;
+  std::vector<RecordingStep> steps;
+};
+
+const RecordingData& recordingData() {
+  static const RecordingData data = [] {
+    RecordingData d;
+    const char* dir = std::getenv("LIWO_BENCH_RECORDING");
+    if (dir == nullptr || *dir == '\0') return d;
+    const char* mode = std::getenv("LIWO_BENCH_MODE");
+    if (mode != nullptr && *mode != '\0') d.mode = parseMode(mode).value_or(Mode::kLiwo);
+    const char* n = std::getenv("LIWO_BENCH_SWEEPS");
+    const std::size_t max_sweeps = n != nullptr && *n != '\0' ? std::stoul(n) : 200;
+    RecordingReader rec(dir);
+    d.extrinsics = recordingExtrinsics(rec.manifest());
+    const auto& imu = rec.imu();
+    const auto& wheel = rec.wheel();
+    std::size_t next_imu = 0, next_wheel = 0;
+    RecordingStep st;
+    while (d.steps.size() < max_sweeps && rec.nextSweep(st.sweep)) {
+      st.imu.clear();
+      st.wheel.clear();
+      while (next_imu < imu.size() && (next_imu == 0 || imu[next_imu - 1].t_ns <= st.sweep.t_end_ns))
+        st.imu.push_back(imu[next_imu++]);
+      while (next_wheel < wheel.size() && (next_wheel == 0 || wheel[next_wheel - 1].t_ns <= st.sweep.t_end_ns))
+        st.wheel.push_back(wheel[next_wheel++]);
+      d.steps.push_back(st);
+    }
+    return d;
+  }();
+  return data;
+}
+
 // Whole sweeps through a warm estimator; restarts (untimed) after the last sweep of the sequence.
 void runSweeps(benchmark::State& state, const std::vector<Sweep>& sweeps) {
   if (sweeps.size() < 3) {
@@ -143,6 +187,47 @@ void runSweeps(benchmark::State& state, const std::vector<Sweep>& sweeps) {
   state.counters["outer_p50"] = percentile(outer, 0.5);
   state.counters["points_per_sweep"] = static_cast<double>(points) / static_cast<double>(wall_ms.size());
 }
+
+// Every sweep of the recording once per benchmark run (IMU/wheel feeding untimed), stages in thread-CPU time.
+void BM_SweepRecording(benchmark::State& state) {
+  const RecordingData& d = recordingData();
+  if (d.steps.size() < 3) return state.SkipWithError("set LIWO_BENCH_RECORDING to a recording folder");
+  EstimatorConfig cfg;
+  cfg.mode = d.mode;
+  cfg.extrinsics = d.extrinsics;
+  std::vector<double> cpu_ms, pre_ms, assoc_ms, solve_ms, map_ms, outer;
+  std::size_t points = 0;
+  for (auto _ : state) {
+    Estimator est(cfg, threadCpuNs);
+    for (const RecordingStep& st : d.steps) {
+      for (const ImuSample& s : st.imu) est.addImu(s);
+      for (const WheelSample& s : st.wheel) est.addWheel(s);
+      const int64_t c0 = threadCpuNs();
+      const SweepResult r = est.processSweep(st.sweep);
+      const int64_t c1 = threadCpuNs();
+      benchmark::DoNotOptimize(r.state.end.p);
+      if (!r.accepted || r.report.outer_iterations == 0) continue;  // waiting for init, or the first sweep
+      cpu_ms.push_back(1e-6 * static_cast<double>(c1 - c0));
+      points += st.sweep.points.size();
+      pre_ms.push_back(1e-6 * static_cast<double>(r.report.preprocess_ns));
+      assoc_ms.push_back(1e-6 * static_cast<double>(r.report.associate_ns));
+      solve_ms.push_back(1e-6 * static_cast<double>(r.report.solve_ns));
+      map_ms.push_back(1e-6 * static_cast<double>(r.report.map_update_ns));
+      outer.push_back(r.report.outer_iterations);
+    }
+  }
+  if (cpu_ms.empty()) return state.SkipWithError("no sweep estimated");
+  state.counters["cpu_p50_ms"] = percentile(cpu_ms, 0.5);
+  state.counters["cpu_p99_ms"] = percentile(cpu_ms, 0.99);
+  state.counters["cpu_max_ms"] = *std::max_element(cpu_ms.begin(), cpu_ms.end());
+  state.counters["pre_p50_ms"] = percentile(pre_ms, 0.5);
+  state.counters["assoc_p50_ms"] = percentile(assoc_ms, 0.5);
+  state.counters["solve_p50_ms"] = percentile(solve_ms, 0.5);
+  state.counters["map_p50_ms"] = percentile(map_ms, 0.5);
+  state.counters["outer_p50"] = percentile(outer, 0.5);
+  state.counters["points_per_sweep"] = static_cast<double>(points) / static_cast<double>(cpu_ms.size());
+}
+BENCHMARK(BM_SweepRecording)->Unit(benchmark::kMillisecond)->Iterations(1);
 
 void BM_SweepKitti(benchmark::State& state) {
   runSweeps(state, kittiSweeps());

@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
+#include <cmath>
+#include <map>
 #include <random>
 
 #include "liwo/core/voxel_map.hpp"
@@ -67,6 +70,68 @@ TEST(VoxelMap, RemovesFarVoxels) {
   map.removeFarVoxels(Eigen::Vector3d::Zero());
   EXPECT_EQ(map.numVoxels(), 1u);
   EXPECT_EQ(map.numPoints(), 1u);
+}
+
+// The open-addressing table under many inserts, growths and backward-shift deletions, checked against a plain
+// std::map model with the same rules: same voxel and point counts, and every query finds the same k nearest.
+TEST(VoxelMap, MatchesAReferenceModelThroughGrowthAndRemoval) {
+  VoxelMapConfig cfg;
+  cfg.max_points_per_voxel = 4;
+  cfg.min_point_spacing_m = 0.2;
+  cfg.max_distance_m = 12.0;
+  VoxelMap map(cfg);
+  std::map<std::array<int64_t, 3>, std::vector<Eigen::Vector3d>> model;
+  const auto cell = [](const Eigen::Vector3d& p) {
+    return std::array<int64_t, 3>{static_cast<int64_t>(std::floor(p.x())), static_cast<int64_t>(std::floor(p.y())),
+                                  static_cast<int64_t>(std::floor(p.z()))};
+  };
+  std::mt19937 rng(11);
+  std::normal_distribution<double> g(0.0, 6.0);
+  std::size_t removed_voxels = 0;
+  for (int round = 0; round < 40; ++round) {
+    const Eigen::Vector3d centre(0.7 * round, -0.3 * round, 0.1 * round);  // the "vehicle" drifts away
+    std::vector<Eigen::Vector3d> pts;
+    for (int i = 0; i < 800; ++i) pts.push_back(centre + Eigen::Vector3d(g(rng), g(rng), 0.3 * g(rng)));
+    map.addPoints(pts);
+    for (const Eigen::Vector3d& p : pts) {
+      auto& v = model[cell(p)];
+      if (v.size() >= 4) continue;
+      if (std::any_of(v.begin(), v.end(), [&](const auto& q) { return (q - p).squaredNorm() < 0.04; })) continue;
+      v.push_back(p);
+    }
+    map.removeFarVoxels(centre);
+    for (auto it = model.begin(); it != model.end();) {
+      if ((it->second.front() - centre).squaredNorm() > 144.0) {
+        it = model.erase(it);
+        ++removed_voxels;
+      } else {
+        ++it;
+      }
+    }
+    std::size_t model_points = 0;
+    for (const auto& [c, v] : model) model_points += v.size();
+    ASSERT_EQ(map.numVoxels(), model.size()) << "round " << round;
+    ASSERT_EQ(map.numPoints(), model_points) << "round " << round;
+    std::vector<Eigen::Vector3d> out;
+    for (int q = 0; q < 30; ++q) {
+      const Eigen::Vector3d query = centre + Eigen::Vector3d(g(rng), g(rng), 0.3 * g(rng)) * 0.5;
+      std::vector<double> d;
+      const auto c = cell(query);
+      for (int64_t dx = -1; dx <= 1; ++dx)
+        for (int64_t dy = -1; dy <= 1; ++dy)
+          for (int64_t dz = -1; dz <= 1; ++dz) {
+            const auto it = model.find({c[0] + dx, c[1] + dy, c[2] + dz});
+            if (it == model.end()) continue;
+            for (const auto& p : it->second) d.push_back((p - query).squaredNorm());
+          }
+      std::sort(d.begin(), d.end());
+      const std::size_t n = map.nearest(query, 10, &out);
+      ASSERT_EQ(n, std::min<std::size_t>(10, d.size()));
+      for (std::size_t k = 0; k < n; ++k) EXPECT_DOUBLE_EQ((out[k] - query).squaredNorm(), d[k]);
+    }
+  }
+  EXPECT_GT(removed_voxels, 1000u);   // the deletion path really ran, many times
+  EXPECT_GT(map.numVoxels(), 2048u);  // and the table grew past its initial size
 }
 
 }  // namespace

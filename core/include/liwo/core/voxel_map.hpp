@@ -2,10 +2,13 @@
 // Paper Sec. IV-D: the local map is a hashed volume of 1 m voxels holding at most 20 points each. Points closer
 // than a minimum spacing to a stored point of the same voxel are not added (keeps voxels spread out), voxels far
 // from the vehicle are dropped, and the neighbour query scans the query's voxel plus its 26 neighbours.
+//
+// Layout for speed (tests/bench/core_lidar_bench.cpp): an open-addressing table (linear probing, backward-shift
+// deletion) maps a packed voxel key to a dense voxel index; the points of voxel i sit in one flat array at
+// [i * cap, i * cap + count_i), so a query touches 27 short contiguous runs and no allocator.
 #include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
-#include <unordered_map>
 #include <vector>
 
 namespace liwo {
@@ -41,9 +44,9 @@ class VoxelMap {
   // (cleared first; reuse it across calls to avoid allocation). Returns the number found.
   std::size_t nearest(const Eigen::Vector3d& query_w, std::size_t k, std::vector<Eigen::Vector3d>* out) const;
 
-  std::size_t numVoxels() const { return voxels_.size(); }
+  std::size_t numVoxels() const { return voxel_key_.size(); }
   std::size_t numPoints() const { return num_points_; }
-  bool empty() const { return voxels_.empty(); }
+  bool empty() const { return voxel_key_.empty(); }
   void clear();
   const VoxelMapConfig& config() const { return cfg_; }
 
@@ -51,13 +54,22 @@ class VoxelMap {
   uint64_t keyOf(const Eigen::Vector3d& p) const;
 
  private:
-  struct Voxel {
-    std::vector<Eigen::Vector3d> points;
-  };
+  static constexpr uint64_t kEmpty = ~uint64_t{0};  // never a packed key (those use 63 bits)
+  std::size_t findSlot(uint64_t key) const;         // the slot holding `key`, or the empty slot ending its run
+  uint32_t findOrAddVoxel(uint64_t key);
+  void eraseVoxel(uint32_t v);
+  void growTable();
+
   VoxelMapConfig cfg_;
   double inv_size_;
+  std::size_t cap_;  // points per voxel
   std::size_t num_points_ = 0;
-  std::unordered_map<uint64_t, Voxel, VoxelKeyHash> voxels_;
+  std::size_t mask_ = 0;                 // table size - 1 (a power of two)
+  std::vector<uint64_t> slot_key_;       // kEmpty or a voxel key
+  std::vector<uint32_t> slot_voxel_;     // dense voxel index of the slot's key
+  std::vector<uint64_t> voxel_key_;      // per voxel: its key ...
+  std::vector<uint32_t> voxel_count_;    // ... its point count ...
+  std::vector<Eigen::Vector3d> points_;  // ... and its points at [v * cap_, v * cap_ + count)
 };
 
 }  // namespace liwo
