@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
+#include <pcap/pcap.h>
 #include <signal.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
@@ -226,6 +227,24 @@ TEST_F(RecordProgram, TwoPortsEveryDatagramByteIdenticalInTimeOrder) {
           .count();
   EXPECT_LT(now_ns - got.front().t_ns, int64_t{60} * 1'000'000'000);
   EXPECT_GT(got.back().t_ns, got.front().t_ns);
+
+  // libpcap (what tcpdump and Wireshark use) reads the same records with the same nanosecond stamps.
+  char errbuf[PCAP_ERRBUF_SIZE] = {};
+  pcap_t* lib = pcap_open_offline_with_tstamp_precision((rec_ / "lidar_imu.pcap").c_str(),
+                                                        PCAP_TSTAMP_PRECISION_NANO, errbuf);
+  ASSERT_NE(lib, nullptr) << errbuf;
+  EXPECT_EQ(pcap_datalink(lib), DLT_EN10MB);
+  size_t lib_count = 0;
+  pcap_pkthdr* h = nullptr;
+  const u_char* bytes = nullptr;
+  while (pcap_next_ex(lib, &h, &bytes) == 1) {
+    ASSERT_LT(lib_count, got.size());
+    const Got& g = got[lib_count++];
+    EXPECT_EQ(int64_t{h->ts.tv_sec} * 1'000'000'000 + h->ts.tv_usec, g.t_ns);
+    EXPECT_EQ(h->caplen, 14 + 20 + 8 + g.payload.size());
+  }
+  pcap_close(lib);
+  EXPECT_EQ(lib_count, got.size());
 
   EXPECT_NE(out().find(fmt::format("udp port {}: {} datagrams", p1, kN)), std::string::npos) << out();
   EXPECT_NE(out().find(fmt::format("udp port {}: {} datagrams", p2, kN)), std::string::npos) << out();
