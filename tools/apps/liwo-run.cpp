@@ -15,10 +15,20 @@
 
 #include "liwo/core/estimator.hpp"
 #include "liwo/tools/estimator_config_yaml.hpp"
+#include "liwo/tools/import.hpp"
 #include "liwo/tools/kitti.hpp"
 #include "liwo/tools/recording_reader.hpp"
 
 namespace {
+
+// Peak resident set size (VmHWM of /proc/self/status) in MiB; -1 when unavailable.
+double peakRssMib() {
+  std::ifstream f("/proc/self/status");
+  std::string line;
+  while (std::getline(f, line))
+    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;  // the value is in kB
+  return -1.0;
+}
 
 int64_t steadyNowNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
@@ -89,6 +99,7 @@ class RunOutput {
     if (!traj_) throw std::runtime_error(output_ + ": write failed");
     fmt::print(stderr, "liwo-run: {} of {} sweeps estimated ({} rejected, {} degraded, {} over budget) -> {}\n",
                accepted_, done_, c.sweeps_rejected, c.degraded_sweeps, c.budget_stops, output_);
+    fmt::print(stderr, "liwo-run: peak RSS {:.1f} MiB\n", peakRssMib());
     if (accepted_ == 0) throw std::runtime_error("no sweep could be estimated");
   }
 
@@ -113,7 +124,8 @@ int main(int argc, char** argv) {
   app.add_option("--output", output, "TUM trajectory to write (t x y z qx qy qz qw, t = sweep end)")->required();
   app.add_option("--timing", timing, "Per-sweep timing CSV to write");
   std::string gt_output;
-  app.add_option("--gt-output", gt_output, "KITTI: write the sequence's ground truth (velodyne frame) as TUM");
+  app.add_option("--gt-output", gt_output,
+                 "write the data set's ground truth as TUM (KITTI: velodyne frame; KAIST, NCLT: IMU frame)");
   CLI11_PARSE(app, argc, argv);
 
   liwo::EstimatorConfig cfg;
@@ -139,11 +151,6 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  if (format != "kitti" && format != "recording") {
-    fmt::print(stderr, "liwo-run: format '{}' is not yet supported (supported: kitti, recording)\n", format);
-    return 2;
-  }
-
   try {
     RunOutput out(output, timing, input, cfg.mode);
     if (format == "kitti") {
@@ -168,6 +175,28 @@ int main(int argc, char** argv) {
                             q.w());
         }
         if (!gt) throw std::runtime_error(gt_output + ": write failed");
+      }
+    } else if (format == "kaist" || format == "nclt") {
+      // The data set's own files, read by the same code liwo-import uses (docs/import.md).
+      liwo::import::Dataset ds =
+          format == "kaist" ? liwo::import::openKaistDataset(input) : liwo::import::openNcltDataset(input);
+      cfg.extrinsics.T_imu_lidar = ds.T_imu_lidar;
+      cfg.extrinsics.T_imu_wheel = ds.T_imu_wheel;
+      liwo::Estimator est(cfg, steadyNowNs);
+      std::size_t next_imu = 0, next_wheel = 0;
+      liwo::Sweep sweep;
+      while (ds.next_sweep(sweep)) {
+        while (next_imu < ds.imu.size() && (next_imu == 0 || ds.imu[next_imu - 1].t_ns <= sweep.t_end_ns))
+          est.addImu(ds.imu[next_imu++]);
+        while (next_wheel < ds.wheel.size() &&
+               (next_wheel == 0 || ds.wheel[next_wheel - 1].t_ns <= sweep.t_end_ns))
+          est.addWheel(ds.wheel[next_wheel++]);
+        out.add(sweep, est.processSweep(sweep), fmt::format("sweep {}", sweep.seq), ds.sweep_count);
+      }
+      out.finish(est.counters());
+      if (!gt_output.empty()) {
+        if (ds.ground_truth.empty()) throw std::runtime_error(input + ": no ground truth for --gt-output");
+        liwo::eval::writeTum(gt_output, ds.ground_truth);
       }
     } else {
       liwo::RecordingReader rec(input);
