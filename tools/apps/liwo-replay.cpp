@@ -12,16 +12,15 @@
 #include <cstdio>
 #include <exception>
 #include <fstream>
-#include <map>
 #include <memory>
 #include <optional>
 #include <string>
 
 #include "liwo/drivers/socketcan.hpp"
-#include "liwo/drivers/udp_receiver.hpp"
 #include "liwo/tools/recording.hpp"
 #include "liwo/tools/replay.hpp"
 #include "liwo/tools/replay_config.hpp"
+#include "liwo/tools/replay_net.hpp"
 
 namespace {
 
@@ -43,6 +42,7 @@ int main(int argc, char** argv) {
   std::string recording, only, report_json, lidar_gap, wheel_gap, clock_jump;
   bool print_config = false;
   double duration = 0.0, counter_jump = -1.0;
+  int priority = 0;
   app.add_option("--recording", recording, "recording folder (or its manifest.yaml)")->required();
   app.add_option("--rate", opt.rate, "playback speed, 0.1..10 (2 = twice as fast)")->capture_default_str();
   app.add_option("--can-iface", opt.can_iface, "SocketCAN interface for the wheel frames")->capture_default_str();
@@ -54,6 +54,10 @@ int main(int argc, char** argv) {
   app.add_flag("--keep-sensor-time", opt.keep_sensor_time,
                "never rewrite sensor times (at rate != 1 or across loops)");
   app.add_option("--dest", opt.dest, "UDP destination address (numeric)")->capture_default_str();
+  app.add_option("--priority", priority, "SCHED_FIFO priority 1..99 for the sender (0: normal)")
+      ->check(CLI::Range(0, 99));
+  app.add_option("--port-offset", opt.port_offset, "add this to every UDP destination port")
+      ->capture_default_str();
   app.add_option("--report-json", report_json, "also write the report as JSON to this file");
   app.add_option("--seed", opt.faults.seed, "seed of the random faults")->capture_default_str();
   app.add_option("--drop-imu", opt.faults.drop_imu, "fault: drop this fraction of IMU datagrams");
@@ -110,6 +114,7 @@ int main(int argc, char** argv) {
     rp::PrintConfigOptions pc;
     pc.dest = opt.dest;
     pc.can_iface = opt.can_iface;
+    pc.port_offset = opt.port_offset;
     pc.lidar = opt.enabled(rp::Stream::Lidar);
     pc.imu = opt.enabled(rp::Stream::Imu);
     pc.wheel = opt.enabled(rp::Stream::Wheel);
@@ -123,9 +128,9 @@ int main(int argc, char** argv) {
     return 0;
   }
 
-  // Senders: one connected UDP socket per destination port, the CAN socket only when wheels are sent.
+  // Senders: one unconnected UDP socket for every port, the CAN socket only when wheels are sent.
   rp::Transport transport;
-  std::map<uint16_t, std::unique_ptr<liwo::UdpSender>> udp;
+  std::optional<rp::UdpFanout> udp;
   std::optional<liwo::SocketCan> can;
   if (opt.enabled(rp::Stream::Wheel) && has_wheel) {
     try {
@@ -134,42 +139,31 @@ int main(int argc, char** argv) {
       cc.error_frames = false;
       can.emplace(cc);
     } catch (const std::exception& e) {
-      std::fprintf(stderr,
-                   "liwo-replay: cannot open CAN interface '%s': %s\n"
-                   "  create it with: sudo modprobe vcan && sudo ip link add dev %s type vcan && "
-                   "sudo ip link set %s up\n"
-                   "  (here without CAN: tests/vm/run-in-vm.sh), or replay without wheels: --only lidar,imu\n",
-                   opt.can_iface.c_str(), e.what(), opt.can_iface.c_str(), opt.can_iface.c_str());
+      std::fprintf(
+          stderr,
+          "liwo-replay: cannot open CAN interface '%s': %s\n"
+          "  create it with: sudo modprobe vcan && sudo ip link add dev %s type vcan && "
+          "sudo ip link set %s up\n"
+          "  (on a host without CAN: tests/vm/run-in-vm.sh), or replay without wheels: --only lidar,imu\n",
+          opt.can_iface.c_str(), e.what(), opt.can_iface.c_str(), opt.can_iface.c_str());
       return 1;
     }
     transport.can = [&can](const liwo::CanFrame& f) { return can->send(f); };
   }
   try {
-    for (int s = 0; s < rp::kStreamCount; ++s) {
-      if (!opt.send[s]) continue;
-      const auto st = static_cast<rp::Stream>(s);
-      const int port = st == rp::Stream::Lidar           ? manifest.lidar.port
-                       : st == rp::Stream::LidarPosition ? manifest.lidar.position_port
-                       : st == rp::Stream::Imu           ? manifest.imu.port
-                                                         : 0;
-      if (port > 0) udp.emplace(port, std::make_unique<liwo::UdpSender>(opt.dest, port));
-    }
+    udp.emplace(opt.dest);
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "liwo-replay: %s\n", e.what());
+    return 2;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "liwo-replay: cannot open a UDP socket to %s: %s\n", opt.dest.c_str(), e.what());
+    std::fprintf(stderr, "liwo-replay: %s\n", e.what());
     return 1;
   }
-  const std::string dest = opt.dest;
-  transport.udp = [&udp, dest](uint16_t port, std::span<const uint8_t> bytes) {
-    auto it = udp.find(port);
-    if (it == udp.end()) {  // datagrams to ports the manifest does not name (only without --only)
-      try {
-        it = udp.emplace(port, std::make_unique<liwo::UdpSender>(dest, port)).first;
-      } catch (const std::exception&) {
-        return false;
-      }
-    }
-    return it->second->send(bytes);
-  };
+  transport.udp = [&udp](uint16_t port, std::span<const uint8_t> bytes) { return udp->send(port, bytes); };
+  if (priority > 0) {
+    if (const std::string why = rp::setRealtimePriority(priority); !why.empty())
+      std::fprintf(stderr, "liwo-replay: warning: %s; running at normal priority\n", why.c_str());
+  }
 
   struct sigaction sa {};
   sa.sa_handler = onSignal;

@@ -115,6 +115,10 @@ Planner::Planner(const Options& opt, const RecordingManifest& m, const std::file
   if (opt.start_s < 0.0) throw std::invalid_argument("--start must be >= 0");
   if (opt.duration_s && !(*opt.duration_s > 0.0)) throw std::invalid_argument("--duration must be > 0");
   validate(opt.faults);
+  for (const int port : {m.lidar.port, m.lidar.position_port, m.imu.port})
+    if (port + opt.port_offset < 1 || port + opt.port_offset > 65535)
+      throw std::invalid_argument(
+          fmt::format("--port-offset {} moves port {} out of 1..65535", opt.port_offset, port));
   const FaultPlan& f = opt.faults;
   if (f.bad_wheel_checksum > 0.0 || f.wheel_counter_jump_s) {
     const DbcDatabase db = loadDbc(resolveInRecording(manifest_path, m.wheel.dbc));
@@ -178,7 +182,7 @@ bool Planner::next(Packet& out) {
     const double rel = static_cast<double>(event_.t_ns - window_.begin_ns + loop_ * window_.period_ns);
     p.deadline_ns = static_cast<int64_t>(std::llround(rel / opt_.rate));
     p.stream = event_.stream;
-    p.port = event_.port;
+    p.port = p.stream == Stream::Wheel ? 0 : static_cast<uint16_t>((event_.port + opt_.port_offset) & 0xFFFF);
     p.bytes = std::move(event_.bytes);
     p.frame = event_.frame;
     const double t_s = 1e-9 * static_cast<double>(p.deadline_ns);
@@ -252,8 +256,19 @@ void JitterStats::add(int64_t late_ns) {
   if (count_ == 0 || late_ns < min_ns_) min_ns_ = late_ns;
   ++count_;
   if (late_ns < 0) ++early_;
-  const int64_t bin = std::max<int64_t>(late_ns, 0) / kBinNs;
-  ++bins_[static_cast<size_t>(std::min<int64_t>(bin, static_cast<int64_t>(kBins)))];
+  ++bins_[binOf(late_ns)];
+}
+
+size_t JitterStats::binOf(int64_t late_ns) {
+  const int64_t t = std::max<int64_t>(late_ns, 0);
+  if (t < kFineEndNs) return static_cast<size_t>(t / kFineNs);
+  if (t < kCoarseEndNs) return kFine + static_cast<size_t>((t - kFineEndNs) / kCoarseNs);
+  return kBins;
+}
+
+int64_t JitterStats::binUpperNs(size_t bin) {
+  if (bin < kFine) return static_cast<int64_t>(bin + 1) * kFineNs;
+  return kFineEndNs + static_cast<int64_t>(bin - kFine + 1) * kCoarseNs;
 }
 
 double JitterStats::percentileUs(double q) const {
@@ -264,7 +279,7 @@ double JitterStats::percentileUs(double q) const {
     seen += bins_[i];
     if (seen >= std::max<uint64_t>(rank, 1)) {
       if (i == kBins) return maxUs();
-      return std::min(1e-3 * static_cast<double>((i + 1) * kBinNs), maxUs());  // the bin's upper edge
+      return std::min(1e-3 * static_cast<double>(binUpperNs(i)), maxUs());  // the bin's upper edge
     }
   }
   return maxUs();

@@ -77,13 +77,13 @@ std::string liwodConfigYaml(const RecordingManifest& m, const std::filesystem::p
   y += "  lidar:\n";
   y += fmt::format("    model: {}\n", liwodModel(m.lidar.model));
   y += fmt::format("    bind_address: {}\n", opt.dest);
-  y += fmt::format("    port: {}\n", m.lidar.port);
+  y += fmt::format("    port: {}\n", m.lidar.port + opt.port_offset);
   y += allowed;
   y += fmt::format("    return_mode: {}\n", m.lidar.return_mode);
   y += fmt::format("    time_offset_ns: {}\n", m.lidar.time_offset_ns);
   if (imu) {
     y += "  imu:\n";
-    y += fmt::format("    port: {}\n", m.imu.port);
+    y += fmt::format("    port: {}\n", m.imu.port + opt.port_offset);
     y += fmt::format("    bind_address: {}\n", opt.dest);
     y += allowed;
     y += fmt::format("    time_offset_ns: {}\n", m.imu.time_offset_ns);

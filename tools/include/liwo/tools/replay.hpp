@@ -31,6 +31,7 @@ struct Options {
   bool send[kStreamCount] = {true, true, true, true, true};  // --only (Other only when --only is not given)
   std::string can_iface = "vcan0";
   std::string dest = "127.0.0.1";
+  int port_offset = 0;            // added to every UDP destination port (several replays side by side, tests)
   bool keep_sensor_time = false;  // packets leave byte-identical to the recording (apart from faults)
   FaultPlan faults;
   int64_t spin_ns = 150'000;  // wake this long before a deadline and spin the rest
@@ -88,7 +89,7 @@ class Planner {
   FaultCounts counts_;
 };
 
-// Send-time minus deadline in 0.1 us bins up to 20 ms (beyond: one overflow bin; max kept exactly).
+// Send-time minus deadline: 0.1 us bins up to 20 ms, 10 us bins up to 2 s, one overflow bin beyond (max exact).
 class JitterStats {
  public:
   void add(int64_t late_ns);
@@ -99,8 +100,11 @@ class JitterStats {
   uint64_t early() const { return early_; }  // sent before the deadline (should be 0)
 
  private:
-  static constexpr int64_t kBinNs = 100;
-  static constexpr size_t kBins = 200'000;
+  static constexpr int64_t kFineNs = 100, kFineEndNs = 20'000'000, kCoarseNs = 10'000,
+                           kCoarseEndNs = 2'000'000'000;
+  static constexpr size_t kFine = kFineEndNs / kFineNs, kBins = kFine + (kCoarseEndNs - kFineEndNs) / kCoarseNs;
+  static size_t binOf(int64_t late_ns);
+  static int64_t binUpperNs(size_t bin);
   std::vector<uint64_t> bins_ = std::vector<uint64_t>(kBins + 1, 0);
   uint64_t count_ = 0, early_ = 0;
   int64_t max_ns_ = 0, min_ns_ = 0;

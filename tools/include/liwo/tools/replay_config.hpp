@@ -11,6 +11,7 @@ namespace liwo::replay {
 struct PrintConfigOptions {
   std::string dest = "127.0.0.1";  // where liwo-replay sends: liwod binds there
   std::string can_iface = "vcan0";
+  int port_offset = 0;                          // liwo-replay --port-offset
   bool lidar = true, imu = true, wheel = true;  // --only
   bool has_wheel_frames = true;                 // the recording's wheels.log holds frames
 };
