@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "liwo/daemon/status.hpp"
 #include "liwo/tools/latency_report.hpp"
 #include "liwo/tools/line_parser.hpp"
 
@@ -141,6 +142,46 @@ TEST(LatencyCsv, MalformedLinesNameFileAndLine) {
       parseError(header() + "2, 1,1,1,1,1,1,1,1,1,1,1,1,published\n").find("run/lat.csv:2: column 't_end_ns'"),
       std::string::npos);
   EXPECT_EQ(parseError(header() + good), "");
+}
+
+// The contract with liwod: its header and the rows its formatter writes (every outcome) parse back unchanged.
+TEST(LatencyCsv, ReadsWhatLiwodWrites) {
+  EXPECT_EQ(kCsvHeader, daemon::kLatencyCsvHeader);
+  std::string csv = std::string(daemon::kLatencyCsvHeader) + "\n";
+  const daemon::SweepOutcome outcomes[] = {daemon::SweepOutcome::kPublished, daemon::SweepOutcome::kRejected,
+                                           daemon::SweepOutcome::kLateInputs, daemon::SweepOutcome::kDeadlineMiss};
+  for (int i = 0; i < 4; ++i) {
+    daemon::StageStamps st;
+    st.seq = 10 + static_cast<uint64_t>(i);
+    st.t_end_ns = 1'699'999'200'100'000'000 + i;
+    st.points = 27000;
+    int64_t* stamps[] = {&st.first_packet_ns, &st.last_packet_ns,  &st.assembled_ns,
+                         &st.dequeued_ns,     &st.inputs_ready_ns, &st.preprocessed_ns,
+                         &st.optimised_ns,    &st.map_updated_ns,  &st.published_ns};
+    for (int k = 0; k < 9; ++k) *stamps[k] = 5'000'000'000 + i * 100'000'000 + k * 1'000'000;
+    st.cpu_ns = 4'000'000 + i;
+    st.outcome = outcomes[i];
+    if (st.outcome == daemon::SweepOutcome::kRejected) {
+      st.reject_reason = "degenerate";
+      st.published_ns = 0;
+    }
+    char buf[512];
+    csv += std::string(buf, daemon::formatLatencyCsvRow(st, buf, sizeof buf));
+  }
+  const auto rows = parseCsv(csv, "liwod.csv");
+  ASSERT_EQ(rows.size(), 4u);
+  EXPECT_EQ(rows[0].outcome, "published");
+  EXPECT_EQ(rows[1].outcome, "rejected:degenerate");
+  EXPECT_EQ(rows[2].outcome, "late_inputs");
+  EXPECT_EQ(rows[3].outcome, "deadline_miss");
+  EXPECT_EQ(rows[3].seq, 13u);
+  EXPECT_EQ(rows[3].t_end_ns, 1'699'999'200'100'000'003);
+  EXPECT_EQ(rows[3].stamp_ns[kMapUpdated], 5'307'000'000);
+  EXPECT_EQ(rows[3].cpu_ns, 4'000'003);
+  const Report r = analyse(rows, 100.0);
+  EXPECT_EQ(r.published, 3u);
+  EXPECT_DOUBLE_EQ(r.e2e_ms.max, 7.0);  // published - last packet = 8 ms - 1 ms
+  EXPECT_EQ(r.deadline_misses, 1u);     // liwod's own verdict
 }
 
 TEST(LatencyCsv, MissingFileIsAnError) {
