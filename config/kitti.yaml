@@ -1,4 +1,8 @@
 # liwo-run on KITTI odometry (HDL-64E, 10 Hz, motion-compensated scans, no IMU/wheels): LiDAR-only.
+# The scans are rigid at the forward-facing instant (checked in tests/integration/core_kitti_test.cpp), so no
+# per-point times. On ../shared/data/kitti00 no key here moves the result (voxel/keypoint sizes, gates, Huber,
+# iterations, motion prior, ranges all within 0.003 m ATE): the 0.37 m ATE is set by poses.txt's constant-velocity
+# fill of frames 0-14; where the poses are measured (frames 14-19) ATE is 0.008 m.
 # Every key is optional; values shown are the tuned ones (units in the names).
 mode: lidar
 extrinsics:

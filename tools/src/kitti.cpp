@@ -12,6 +12,8 @@ namespace liwo::tools {
 namespace fs = std::filesystem;
 namespace {
 
+constexpr double kPi = 3.14159265358979323846;
+
 [[noreturn]] void fail(const fs::path& file, std::size_t line, const std::string& what) {
   throw std::runtime_error(file.string() + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": " + what);
 }
@@ -129,6 +131,8 @@ Sweep readKittiScan(const fs::path& bin, int64_t t_end_ns, uint64_t seq) {
   s.t_end_ns = t_end_ns;
   s.t_begin_ns = t_end_ns - kKittiSweepNs;
   s.points.resize(raw.size() / 4);
+  uint16_t ring = 0;
+  double prev_az = 0.0;
   for (std::size_t i = 0; i < s.points.size(); ++i) {
     Point& p = s.points[i];
     p.x = raw[4 * i];
@@ -136,6 +140,13 @@ Sweep readKittiScan(const fs::path& bin, int64_t t_end_ns, uint64_t seq) {
     p.z = raw[4 * i + 2];
     p.intensity = raw[4 * i + 3];
     p.t_ns = t_end_ns;
+    // Each laser's ring runs counter-clockwise from straight ahead; a wrap from the last quadrant back to the
+    // first starts the next laser (gaps of a few degrees from missing returns do not).
+    const double az = std::atan2(static_cast<double>(p.y), static_cast<double>(p.x));
+    const double az_ccw = az < 0.0 ? az + 2.0 * kPi : az;
+    if (i > 0 && prev_az > 1.5 * kPi && az_ccw < 0.5 * kPi) ++ring;
+    prev_az = az_ccw;
+    p.ring = ring;
   }
   return s;
 }
