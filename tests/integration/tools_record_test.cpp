@@ -269,7 +269,13 @@ TEST_F(RecordProgram, KilledRecordingReadsBackUpToItsLastFlush) {
   UdpSender s("127.0.0.1", p);
   constexpr int kN = 200;
   for (int i = 0; i < kN; ++i) ASSERT_TRUE(s.send(payload(1, i)));
-  std::this_thread::sleep_for(400ms);  // many flush periods
+  // Kill it once everything has been flushed (within a few flush periods; waiting on the size, not a fixed
+  // sleep, keeps this deterministic on a loaded machine).
+  uintmax_t expected = 24;
+  for (int i = 0; i < kN; ++i) expected += 16 + 42 + payload(1, i).size();
+  for (int waited = 0; waited < 10000 && fs::file_size(rec_ / "lidar_imu.pcap") < expected; waited += 5)
+    std::this_thread::sleep_for(5ms);
+  EXPECT_EQ(fs::file_size(rec_ / "lidar_imu.pcap"), expected);
   ASSERT_EQ(::kill(pid_, SIGKILL), 0);
   EXPECT_EQ(waitExit(), 128 + SIGKILL);
 
