@@ -188,7 +188,7 @@ void Pipeline::finishSweep(StageStamps& st, const EstimatorOutput& out) {
   }
   if (out.reject_reason != SweepRejectReason::kNone) {
     st.outcome = SweepOutcome::kRejected;
-    st.reject_reason = rejectReasonName(out.reject_reason);
+    st.reject_reason = rejectReasonToken(out.reject_reason);
     Counters::bump(counters_.sweeps_rejected);
     const auto i = static_cast<size_t>(out.reject_reason);
     if (i < rejected_by_reason_.size()) ++rejected_by_reason_[i];
@@ -330,7 +330,7 @@ StatusReport Pipeline::makeReport(int64_t /*now_ns*/, double period_s) {
   for (size_t i = 1; i < rejected_by_reason_.size(); ++i)
     if (rejected_by_reason_[i] > 0)
       r.rejections.push_back(
-          {std::string(rejectReasonName(static_cast<SweepRejectReason>(i))), rejected_by_reason_[i]});
+          {std::string(rejectReasonToken(static_cast<SweepRejectReason>(i))), rejected_by_reason_[i]});
   r.late_inputs = c.late_inputs;
   r.poses_published = c.poses_published;
 

@@ -34,6 +34,26 @@ std::string statusLine(const StatusReport& r) {
   return line;
 }
 
+std::string_view rejectReasonToken(SweepRejectReason r) {
+  switch (r) {
+    case SweepRejectReason::kNone:
+      return "none";
+    case SweepRejectReason::kEmptySweep:
+      return "empty_sweep";
+    case SweepRejectReason::kTooFewPoints:
+      return "too_few_points";
+    case SweepRejectReason::kBadInterval:
+      return "bad_interval";
+    case SweepRejectReason::kNonMonotonic:
+      return "non_monotonic";
+    case SweepRejectReason::kSolverFailure:
+      return "solver_failure";
+    case SweepRejectReason::kWaitingForInit:
+      return "waiting_for_init";
+  }
+  return "unknown";
+}
+
 std::string outcomeName(const StageStamps& s) {
   switch (s.outcome) {
     case SweepOutcome::kPublished:

@@ -490,18 +490,14 @@ TEST(DaemonPipeline, RejectedSweepsAreCountedByReasonWithTheirOutcome) {
   std::vector<std::string> outcomes;
   std::getline(in, line);
   while (std::getline(in, line)) outcomes.push_back(splitCsv(line).back());
-  EXPECT_EQ(
-      outcomes,
-      (std::vector<std::string>{
-          "published", "rejected:" + std::string(liwo::rejectReasonName(liwo::SweepRejectReason::kTooFewPoints)),
-          "published"}));
+  EXPECT_EQ(outcomes, (std::vector<std::string>{"published", "rejected:too_few_points", "published"}));
   std::filesystem::remove(csv);
   std::lock_guard lock(reports_m);
   ASSERT_FALSE(reports.empty());
   const StatusReport& last = reports.back();
   EXPECT_EQ(last.sweeps_rejected, 1u);
   ASSERT_EQ(last.rejections.size(), 1u);
-  EXPECT_EQ(last.rejections[0].reason, liwo::rejectReasonName(liwo::SweepRejectReason::kTooFewPoints));
+  EXPECT_EQ(last.rejections[0].reason, "too_few_points");
   EXPECT_EQ(last.rejections[0].count, 1u);
 }
 

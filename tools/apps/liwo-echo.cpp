@@ -163,6 +163,9 @@ int main(int argc, char** argv) {
   }
   dds_qos_t* qos = createTopicQos(kind);
   const dds_entity_t t = dds_create_topic(participant, topicDescriptor(kind), topic.c_str(), qos, nullptr);
+  // A deeper reader history than the writer's keep-last: the IMU-rate pose arrives faster than we wake up, and
+  // a recorder must not lose samples on its own side (history is not part of QoS matching).
+  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 1000);
   const dds_entity_t reader = t < 0 ? t : dds_create_reader(participant, t, qos, nullptr);
   dds_delete_qos(qos);
   if (reader < 0) {

@@ -1,6 +1,7 @@
 #pragma once
 // The 1 Hz health report: what liwod publishes on the status topic and summarises in systemd's STATUS= line.
 #include <cstdint>
+#include <liwo/core/estimator.hpp>
 #include <liwo/daemon/config.hpp>
 #include <string>
 #include <string_view>
@@ -50,7 +51,10 @@ inline constexpr std::string_view kLatencyCsvHeader =
 // Writes one CSV row with its newline into buf (NUL-terminated, truncated to size-1); returns its length.
 // No allocation: it runs once per sweep on the estimator thread.
 size_t formatLatencyCsvRow(const StageStamps& s, char* buf, size_t size);
-std::string outcomeName(const StageStamps& s);  // published | rejected:<reason> | late_inputs | deadline_miss
+std::string outcomeName(const StageStamps& s);
+// The core's reject reason as one CSV/status token (snake case, static storage).
+std::string_view rejectReasonToken(
+    SweepRejectReason r);  // published | rejected:<reason> | late_inputs | deadline_miss
 
 // Stage durations over one report period (ms): p50 and p99.
 struct StagePercentiles {
