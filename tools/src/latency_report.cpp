@@ -314,9 +314,12 @@ void writeHistogram(const std::filesystem::path& path, const std::vector<SweepRo
                             p.p99, p.max);
   panel.x_label = fmt::format("published - last packet [ms] (bin {:g} ms)", width);
   panel.y_label = "sweeps";
-  panel.series = {outline};
+  // Headroom above the tallest bin, so that the legend (top left, where short latencies are) hides no bar.
+  const double top = 1.3 * static_cast<double>(peak);
+  plot::Series headroom{"", {{0.0, top}}, {255, 255, 255}, false, 1};  // one point: extends the range only
+  panel.series = {outline, headroom};
   if (deadline_ms <= 1.5 * static_cast<double>(bins) * width)
-    panel.series.push_back(deadlineLine(deadline_ms, true, 0.0, static_cast<double>(peak)));
+    panel.series.push_back(deadlineLine(deadline_ms, true, 0.0, top));
   else
     panel.title += fmt::format(" (deadline {:g} ms off scale)", deadline_ms);
   plot::writeFigure(path, {panel}, 1000, {500});
