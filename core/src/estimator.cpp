@@ -401,10 +401,13 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     problem->AddParameterBlock(b.q, 4, new RightQuaternionManifold);
     problem->AddParameterBlock(e.p, 3);
     problem->AddParameterBlock(e.q, 4, new RightQuaternionManifold);
-    for (const Association& a : assoc) {
-      const double s = a.weight * inv_sigma_l;
-      problem->AddResidualBlock(new PointToPlaneFactor(kps[a.keypoint].y, kps[a.keypoint].alpha, a.normal, a.d, s),
-                                new ceres::HuberLoss(lc.huber_m * s), b.p, b.q, e.p, e.q);
+    if (!assoc.empty()) {  // one Ceres block for all points (same cost as per-point blocks with HuberLoss)
+      std::vector<PointPlaneTerm> terms;
+      terms.reserve(assoc.size());
+      for (const Association& a : assoc)
+        terms.push_back({kps[a.keypoint].y, kps[a.keypoint].alpha, a.normal, a.d, a.weight * inv_sigma_l});
+      problem->AddResidualBlock(new PointToPlaneBatchFactor(std::move(terms), lc.huber_m), nullptr, b.p, b.q, e.p,
+                                e.q);
     }
     if (inertial) {  // consistency + IMU-odometer (+ wheel) residuals over the full states (eqs. 11-13)
       const std::vector<WheelSample> wheel(wheel_.begin(), wheel_.end());

@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <utility>
 
 #include "liwo/core/so3.hpp"
 
@@ -82,6 +83,60 @@ bool PointToPlaneFactor::Evaluate(double const* const* parameters, double* resid
     Eigen::Map<Eigen::Matrix<double, 1, 4>> J(jacobians[3]);
     J.head<3>() = dr_dtheta * dtheta_de;
     J(3) = 0.0;
+  }
+  return true;
+}
+
+PointToPlaneBatchFactor::PointToPlaneBatchFactor(std::vector<PointPlaneTerm> terms, double huber_m)
+    : terms_(std::move(terms)), huber_m_(huber_m) {
+  set_num_residuals(static_cast<int>(terms_.size()));
+  *mutable_parameter_block_sizes() = {3, 4, 3, 4};
+}
+
+bool PointToPlaneBatchFactor::Evaluate(double const* const* parameters, double* residuals,
+                                       double** jacobians) const {
+  const Eigen::Map<const Eigen::Vector3d> tb(parameters[0]), te(parameters[2]);
+  const Eigen::Map<const Eigen::Quaterniond> qb(parameters[1]), qe(parameters[3]);
+  // Shared by every point: the relative rotation and its inverse right Jacobian.
+  const Eigen::Vector3d phi = so3::logQ(qb.conjugate() * qe);
+  const bool want_jac = jacobians != nullptr;
+  Eigen::Matrix3d jr_inv = Eigen::Matrix3d::Identity(), exp_phi_t = Eigen::Matrix3d::Identity();
+  if (want_jac) {
+    jr_inv = so3::rightJacobianInverse(phi);
+    exp_phi_t = so3::exp(phi).transpose();
+  }
+  using Row3 = Eigen::Map<Eigen::RowVector3d>;
+  for (std::size_t i = 0; i < terms_.size(); ++i) {
+    const PointPlaneTerm& t = terms_[i];
+    const double a = t.alpha;
+    const Eigen::Vector3d aphi = a * phi;
+    const Eigen::Quaterniond q_rel = so3::expQ(aphi);
+    const Eigen::Matrix3d Rp = (qb * q_rel).toRotationMatrix();
+    const Eigen::Vector3d pw = Rp * t.point_imu + (1.0 - a) * tb + a * te;
+    const double dist = t.normal.dot(pw) + t.d;
+    double r = t.scale * dist;
+    double jscale = 1.0;  // Huber: factor on the Jacobian row
+    if (huber_m_ > 0.0 && std::abs(dist) > huber_m_) {
+      const double delta = huber_m_ * t.scale;
+      const double root = std::sqrt(2.0 * delta * std::abs(r) - delta * delta);
+      jscale = delta / root;
+      r = std::copysign(root, r);
+    }
+    residuals[i] = r;
+    if (!want_jac) continue;
+    const double s = jscale * t.scale;
+    const Eigen::RowVector3d dr_dtheta = -s * t.normal.transpose() * Rp * so3::hat(t.point_imu);
+    const Eigen::Matrix3d A = a * so3::rightJacobian(aphi) * jr_inv;
+    if (jacobians[0] != nullptr) Row3(jacobians[0] + 3 * i) = s * (1.0 - a) * t.normal.transpose();
+    if (jacobians[1] != nullptr) {
+      Row3(jacobians[1] + 4 * i) = dr_dtheta * (q_rel.toRotationMatrix().transpose() - A * exp_phi_t);
+      jacobians[1][4 * i + 3] = 0.0;
+    }
+    if (jacobians[2] != nullptr) Row3(jacobians[2] + 3 * i) = s * a * t.normal.transpose();
+    if (jacobians[3] != nullptr) {
+      Row3(jacobians[3] + 4 * i) = dr_dtheta * A;
+      jacobians[3][4 * i + 3] = 0.0;
+    }
   }
   return true;
 }

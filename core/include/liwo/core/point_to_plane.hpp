@@ -1,11 +1,13 @@
 #pragma once
 // Paper eq. (10): the point-to-plane residual of one LiDAR point against a plane fitted to its 20 map neighbours,
 // with the point's pose interpolated between the sweep's begin and end poses by its time fraction alpha.
+#include <ceres/cost_function.h>
 #include <ceres/sized_cost_function.h>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstddef>
+#include <vector>
 
 namespace liwo {
 
@@ -50,6 +52,33 @@ class PointToPlaneFactor final : public ceres::SizedCostFunction<1, 3, 4, 3, 4> 
   Eigen::Vector3d n_;
   double d_;
   double s_;
+};
+
+// One point-to-plane term of the batch below: the inputs of PointToPlaneFactor.
+struct PointPlaneTerm {
+  Eigen::Vector3d point_imu;
+  double alpha;
+  Eigen::Vector3d normal;
+  double d;
+  double scale;
+};
+
+// All point-to-plane residuals of a sweep as ONE Ceres block over (p_b, q_b, p_e, q_e), with the Huber loss of
+// threshold huber_m on the metric distance folded in. Same cost and gradient as N PointToPlaneFactor blocks each
+// wrapped in ceres::HuberLoss(huber_m * scale) (so the same optimum), without Ceres' per-block overhead, and with
+// Log(q_b^-1 q_e) and Jr^-1 computed once per evaluation instead of once per point.
+//   inlier  (|dist| <= huber_m): r_i' = r_i, J_i' = J_i
+//   outlier (|dist| >  huber_m): r_i' = sign(r_i) sqrt(rho_i), rho_i = 2 δ_i |r_i| - δ_i^2 (δ_i = huber_m * s_i),
+//                                J_i' = δ_i / |r_i'| J_i, so r_i'^2 = rho_i and d(r_i'^2) = rho_i'(r_i^2)
+//                                d(r_i^2).
+class PointToPlaneBatchFactor final : public ceres::CostFunction {
+ public:
+  PointToPlaneBatchFactor(std::vector<PointPlaneTerm> terms, double huber_m);
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  std::vector<PointPlaneTerm> terms_;
+  double huber_m_;
 };
 
 }  // namespace liwo
