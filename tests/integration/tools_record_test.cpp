@@ -18,6 +18,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <string>
 #include <thread>
 #include <vector>
@@ -354,6 +355,54 @@ TEST_F(RecordProgram, WriteErrorStopsWithErrnoAndExitStatusOne) {
   ASSERT_GE(got.size(), 10u);
   EXPECT_LE(got.size(), 29u);
   for (size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i].payload, payload(1, static_cast<int>(i), 1000));
+}
+
+// The round trip a user makes: a recording replayed by liwo-replay and captured by liwo-record holds the same
+// datagrams per port, byte for byte, and the template's manifest.
+TEST_F(RecordProgram, CapturesAReplayedRecordingByteForByte) {
+  const fs::path tools = fs::path(LIWO_BINARY_DIR) / "tools";
+  ASSERT_TRUE(fs::exists(tools / "liwo-sim") && fs::exists(tools / "liwo-replay"))
+      << "build liwo-sim, liwo-replay";
+  const fs::path sim = work_ / "sim";
+  ASSERT_EQ(std::system((tools / "liwo-sim")
+                            .string()
+                            .append(" --scene urban_loop --duration 2 --out ")
+                            .append(sim.string())
+                            .append(" >/dev/null 2>&1")
+                            .c_str()),
+            0);
+  const RecordingManifest m = loadManifest(sim);
+  const int base = 20000 + port(0) % 30000;  // offset so that the replayed ports are this test's own
+  const int offset = base - m.lidar.port;
+  const auto shifted = [&](int p) { return static_cast<uint16_t>(p + offset); };
+  ASSERT_LT(base + 6000, 65536);
+  start({"--out", rec_.string(), "--bind", "127.0.0.1", "--template", sim.string(), "--udp",
+         std::to_string(shifted(m.lidar.port)), "--udp", std::to_string(shifted(m.lidar.position_port)), "--udp",
+         std::to_string(shifted(m.imu.port))});
+  ASSERT_TRUE(waitReady()) << err();
+  const std::string replay = (tools / "liwo-replay").string() + " --recording " + sim.string() +
+                             " --only lidar,imu --dest 127.0.0.1 --port-offset " + std::to_string(offset) + " >" +
+                             (work_ / "replay.txt").string() + " 2>&1";
+  ASSERT_EQ(std::system(replay.c_str()), 0) << slurp(work_ / "replay.txt");
+  std::this_thread::sleep_for(200ms);
+  ASSERT_EQ(::kill(pid_, SIGTERM), 0);
+  ASSERT_EQ(waitExit(), 0) << err();
+
+  std::map<uint16_t, std::vector<std::vector<uint8_t>>> want, got;
+  for (const Got& g : readPcap(sim / m.lidar_imu_pcap)) want[shifted(g.dst_port)].push_back(g.payload);
+  pcap::ReadStatus end{};
+  for (const Got& g : readPcap(rec_ / "lidar_imu.pcap", &end)) got[g.dst_port].push_back(g.payload);
+  EXPECT_EQ(end, pcap::ReadStatus::End);
+  ASSERT_EQ(want.size(), 3u);
+  for (const auto& [p, payloads] : want) {
+    ASSERT_EQ(got[p].size(), payloads.size()) << "port " << p;
+    EXPECT_TRUE(got[p] == payloads) << "port " << p;
+  }
+  const RecordingManifest r = loadManifest(rec_);
+  EXPECT_EQ(r.lidar.model, m.lidar.model);
+  EXPECT_TRUE(r.lidar.T_imu_lidar.isApprox(m.lidar.T_imu_lidar));
+  EXPECT_EQ(r.wheel.message, m.wheel.message);
+  EXPECT_TRUE(fs::exists(rec_ / r.wheel.dbc));
 }
 
 TEST_F(RecordProgram, RefusesBadArguments) {
