@@ -73,7 +73,7 @@ fs::path ReplayLoopback::dir_;
 TEST_F(ReplayLoopback, EveryDatagramArrivesByteIdenticalAtTheRecordedPace) {
   const fs::path rec = dir_ / "rec";
   const RecordingManifest m = loadManifest(rec);
-  const int offset = 20000 + static_cast<int>(::getpid() % 3000) * 10;  // per process: ctest runs in parallel
+  const int offset = 20000 + static_cast<int>(::getpid() % 2000) * 10;  // per process: ctest runs in parallel
   // The recording's datagrams per destination port, in order, with their capture times.
   std::map<uint16_t, std::vector<std::vector<uint8_t>>> expected;
   std::map<uint16_t, std::vector<int64_t>> expected_t;
@@ -156,7 +156,7 @@ TEST_F(ReplayLoopback, MissingCanInterfaceIsAClearErrorUnlessWheelsAreExcluded) 
   EXPECT_EQ(rc, 1) << out;
   EXPECT_NE(out.find("liwonocan7"), std::string::npos) << out;
   EXPECT_NE(out.find("ip link add dev liwonocan7 type vcan"), std::string::npos) << out;
-  const int offset = 30000 + static_cast<int>(::getpid() % 3000) * 10;
+  const int offset = 40000 + static_cast<int>(::getpid() % 1500) * 10;  // ports stay <= 65535
   EXPECT_EQ(shell(base + " --duration 0.2 --only lidar,imu --can-iface liwonocan7 --port-offset " +
                       std::to_string(offset),
                   &out),

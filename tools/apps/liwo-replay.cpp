@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
   std::string recording, only, report_json, lidar_gap, wheel_gap, clock_jump;
   bool print_config = false;
   double duration = 0.0, counter_jump = -1.0;
-  int priority = 0;
+  int priority = 10;  // below liwod's receiver and estimator threads (70..85)
   app.add_option("--recording", recording, "recording folder (or its manifest.yaml)")->required();
   app.add_option("--rate", opt.rate, "playback speed, 0.1..10 (2 = twice as fast)")->capture_default_str();
   app.add_option("--can-iface", opt.can_iface, "SocketCAN interface for the wheel frames")->capture_default_str();
@@ -54,8 +54,10 @@ int main(int argc, char** argv) {
   app.add_flag("--keep-sensor-time", opt.keep_sensor_time,
                "never rewrite sensor times (at rate != 1 or across loops)");
   app.add_option("--dest", opt.dest, "UDP destination address (numeric)")->capture_default_str();
-  app.add_option("--priority", priority, "SCHED_FIFO priority 1..99 for the sender (0: normal)")
-      ->check(CLI::Range(0, 99));
+  app.add_option("--priority", priority,
+                 "SCHED_FIFO priority 1..99 of the sender if allowed (0: normal scheduling)")
+      ->check(CLI::Range(0, 99))
+      ->capture_default_str();
   app.add_option("--port-offset", opt.port_offset, "add this to every UDP destination port")
       ->capture_default_str();
   app.add_option("--report-json", report_json, "also write the report as JSON to this file");
@@ -160,9 +162,16 @@ int main(int argc, char** argv) {
     return 1;
   }
   transport.udp = [&udp](uint16_t port, std::span<const uint8_t> bytes) { return udp->send(port, bytes); };
+  std::string scheduling = "SCHED_OTHER";
   if (priority > 0) {
-    if (const std::string why = rp::setRealtimePriority(priority); !why.empty())
-      std::fprintf(stderr, "liwo-replay: warning: %s; running at normal priority\n", why.c_str());
+    const std::string why = rp::setRealtimePriority(priority);
+    if (why.empty()) {
+      scheduling = "SCHED_FIFO " + std::to_string(priority);
+    } else {
+      scheduling = "SCHED_OTHER: " + why;
+      if (app.count("--priority") > 0)
+        std::fprintf(stderr, "liwo-replay: warning: %s; running at normal priority\n", why.c_str());
+    }
   }
 
   struct sigaction sa {};
@@ -174,6 +183,7 @@ int main(int argc, char** argv) {
   rp::Report report;
   try {
     report = rp::run(*planner, transport, opt, &g_stop);
+    report.scheduling = scheduling;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "liwo-replay: %s\n", e.what());
     return 1;

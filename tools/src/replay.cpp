@@ -328,8 +328,8 @@ std::string formatReport(const Report& r) {
   std::string s;
   uint64_t total = 0;
   for (const auto& c : r.streams) total += c.sent;
-  s += fmt::format("liwo-replay: {} packets in {:.2f} s at rate {}{} ({} loop{})\n", total, r.wall_s, r.rate,
-                   r.interrupted ? ", interrupted" : "", r.loops, r.loops == 1 ? "" : "s");
+  s += fmt::format("liwo-replay: {} packets in {:.2f} s at rate {}{} ({} loop{}, {})\n", total, r.wall_s, r.rate,
+                   r.interrupted ? ", interrupted" : "", r.loops, r.loops == 1 ? "" : "s", r.scheduling);
   for (int i = 0; i < kStreamCount; ++i) {
     const StreamCounts& c = r.streams[static_cast<size_t>(i)];
     if (c.sent == 0 && c.send_errors == 0) continue;
@@ -356,6 +356,7 @@ std::string reportJson(const Report& r) {
   json::Writer w;
   w.beginObject();
   w.field("rate", r.rate).field("wall_s", r.wall_s).field("loops", r.loops).field("interrupted", r.interrupted);
+  w.field("scheduling", r.scheduling);
   w.key("streams").beginObject();
   for (int i = 0; i < kStreamCount; ++i) {
     const StreamCounts& c = r.streams[static_cast<size_t>(i)];

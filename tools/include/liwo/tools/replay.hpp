@@ -122,6 +122,7 @@ struct Report {
   double wall_s = 0.0;
   double rate = 1.0;
   bool interrupted = false;
+  std::string scheduling = "SCHED_OTHER";  // how the sender ran (set by the caller)
 };
 
 // Where packets go: UDP to dest:port and CAN frames onto the interface. Either may be empty when unused.
