@@ -8,6 +8,7 @@
 #   --unit FILE    copied into the guest's /etc/systemd/system/ (repeatable; drop-in dirs: NAME.service.d/x.conf
 #                  via --unit-dropin NAME.service FILE)
 #   --unit-dropin UNIT FILE   installed as /etc/systemd/system/UNIT.d/FILE's basename
+#   --env K=V      environment variable for the check script (repeatable)
 #   --timeout SEC  wall-clock limit of the QEMU run (default $LIWO_VM_TIMEOUT, else 300)
 #   --keep         keep the work folder and print its path
 # The host tree is visible at the same paths in the guest (read-only); the check script writes to /tmp or
@@ -17,13 +18,14 @@ set -euo pipefail
 die() { echo "systemd-vm: error: $*" >&2; exit 2; }
 log() { echo "systemd-vm: $*" >&2; }
 
-units=() dropins=() keep=0
+units=() dropins=() envs=() keep=0
 vm_timeout=${LIWO_VM_TIMEOUT:-300}
 cache=${LIWO_VM_CACHE:-${XDG_CACHE_HOME:-${HOME:-/tmp}/.cache}/liwo-vm}
 while (($#)); do
   case "$1" in
     --unit) units+=("$(realpath "$2")"); shift 2 ;;
     --unit-dropin) dropins+=("$2=$(realpath "$3")"); shift 3 ;;
+    --env) envs+=("$2"); shift 2 ;;
     --timeout) vm_timeout=$2; shift 2 ;;
     --keep) keep=1; shift ;;
     -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
@@ -104,6 +106,7 @@ done
 # The check runs as a oneshot service; its verdict leaves through isa-debug-exit ((rc << 1) | 1).
 {
   echo '#!/bin/sh'
+  for e in "${envs[@]}"; do printf 'export %q\n' "$e"; done
   printf '%q ' "$check" "$@"
   echo '>/dev/ttyS1 2>&1'
   cat <<'RUN'

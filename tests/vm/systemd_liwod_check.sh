@@ -12,10 +12,16 @@
 set -u
 build=$1 rec=$2 work=$3
 RESUME_LIMIT_S=${RESUME_LIMIT_S:-2.0}
+STOP_LIMIT_S=${STOP_LIMIT_S:-1.0}
+RATE=${RATE:-1}
 fails=0
 ok() { echo "PASS: $*"; }
 bad() { echo "FAIL: $*"; fails=$((fails + 1)); }
 now() { date +%s.%N; }
+wait_running() {  # until the unit's main process runs (not a restart or ExecStartPre in progress)
+  i=0
+  while [ "$(systemctl show -p SubState --value liwod)" != running ] && [ $i -lt 600 ]; do sleep 0.1; i=$((i + 1)); done
+}
 elapsed() { echo "$2 - $1" | bc -l 2>/dev/null || awk "BEGIN{print $2 - $1}"; }
 
 export CYCLONEDDS_URI='<CycloneDDS><Domain id="any"><General><Interfaces><NetworkInterface address="127.0.0.1"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><Peers><Peer address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>'
@@ -30,13 +36,14 @@ mkdir -p /usr/local/bin /usr/local/etc/liwo
 ln -sf "$build/daemon/liwod" /usr/local/bin/liwod
 "$build/tools/liwo-replay" --recording "$rec" --print-config >/usr/local/etc/liwo/liwod.yaml || { echo "FAIL: --print-config"; exit 1; }
 # LiDAR-only, the test's DDS domain; the rest as the recording says.
-sed -i -e 's/^mode: .*/mode: lidar/' -e "s/^  domain: .*/  domain: $domain/" /usr/local/etc/liwo/liwod.yaml
+sed -i -e 's/^mode: .*/mode: lidar/' /usr/local/etc/liwo/liwod.yaml
+printf 'dds:\n  domain: %s\n' "$domain" >>/usr/local/etc/liwo/liwod.yaml
 printf 'CYCLONEDDS_URI=%s\n' "$CYCLONEDDS_URI" >/usr/local/etc/liwo/liwod.env
 /usr/local/bin/liwod --config /usr/local/etc/liwo/liwod.yaml --check-config || bad "liwod --check-config rejects the replay's config"
 # The unit is the one the build configured (RestartSec=500ms, WatchdogSec=2s), installed by the harness.
 systemctl daemon-reload
 
-"$build/tools/liwo-replay" --recording "$rec" --only lidar --loop >"$work/replay.log" 2>&1 &
+"$build/tools/liwo-replay" --recording "$rec" --only lidar --loop --rate "$RATE" >"$work/replay.log" 2>&1 &
 replay=$!
 
 t0=$(now)
@@ -45,6 +52,7 @@ if systemctl start liwod; then ok "liwod started (READY=1 after $(elapsed "$t0" 
 if echo_odom 3 30; then ok "odometry published"; else bad "no odometry within 30 s"; fi
 
 # 3. SIGKILL -> restart -> odometry again.
+wait_running
 restarts0=$(systemctl show -p NRestarts --value liwod)
 t0=$(now)
 systemctl kill -s SIGKILL liwod
@@ -60,6 +68,8 @@ restarts1=$(systemctl show -p NRestarts --value liwod)
 [ "$restarts1" -gt "$restarts0" ] && ok "systemd restarted liwod (NRestarts $restarts0 -> $restarts1)" || bad "no restart counted"
 
 # 4. Watchdog: freeze it; WatchdogSec passes without WATCHDOG=1; systemd aborts and restarts it.
+wait_running
+echo_odom 1 30 >/dev/null
 t0=$(now)
 systemctl kill -s SIGSTOP liwod
 i=0
@@ -73,12 +83,14 @@ fi
 echo_odom 1 20 && ok "odometry after the watchdog restart" || bad "no odometry after the watchdog restart"
 
 # 5. Clean stop.
+wait_running
+echo_odom 1 30 >/dev/null
 t0=$(now)
 systemctl stop liwod
 dt=$(elapsed "$t0" "$(now)")
 result=$(systemctl show -p Result --value liwod)
 [ "$result" = success ] && ok "stopped cleanly in $dt s" || bad "stop result '$result' after $dt s"
-awk "BEGIN{exit !($dt < 1.0)}" || bad "stop took $dt s (> 1 s)"
+awk "BEGIN{exit !($dt < $STOP_LIMIT_S)}" || bad "stop took $dt s (> $STOP_LIMIT_S s)"
 
 kill "$replay" 2>/dev/null
 echo "---- liwod journal (last 30 lines)"
