@@ -28,6 +28,7 @@ lidar:
   point_variance_m2: 0.001  # P_L of eq. (14)
   huber_m: 0.1
   min_residuals: 50
+  reuse_plane_within_m: 0.02  # later outer rounds keep a keypoint's plane if it moved less than this
 solver:
   max_outer_iterations: 6
   max_solver_iterations: 4

@@ -102,6 +102,15 @@ struct Association {
   double weight;
 };
 
+// The plane found for a keypoint in an earlier outer round, and where the keypoint was then.
+struct CachedPlane {
+  Eigen::Vector3d query_w;
+  Eigen::Vector3d normal;
+  double d;
+  double weight;
+  bool usable;  // the search found a plane that passed the neighbour count and planarity checks
+};
+
 Eigen::Isometry3d poseOf(const StateBlocks& s) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = Eigen::Map<const Eigen::Quaterniond>(s.q).normalized().toRotationMatrix();
@@ -371,6 +380,8 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   std::vector<Association> assoc;
   assoc.reserve(kps.size());
   std::vector<Eigen::Vector3d> nbrs;
+  std::vector<CachedPlane> planes(kps.size());
+  const double reuse2 = lc.reuse_plane_within_m * lc.reuse_plane_within_m;
   std::unique_ptr<ceres::Problem> problem;
   for (int outer = 0; outer < cfg_.solver.max_outer_iterations; ++outer) {
     if (outer > 0 && deadline_ns > 0 && now() > deadline_ns) {
@@ -385,11 +396,19 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     assoc.clear();
     for (std::size_t i = 0; i < kps.size(); ++i) {
       const Eigen::Vector3d pw = toWorld(kps[i], pb, qb, pe, qe);
-      if (map_.nearest(pw, lc.neighbours, &nbrs) < lc.min_neighbours) continue;
-      const PlaneFit plane = fitPlane(nbrs.data(), nbrs.size());
-      if (!plane.valid || plane.planarity < lc.min_planarity) continue;
-      if (std::abs(plane.normal.dot(pw) + plane.d) > lc.max_plane_distance_m) continue;
-      assoc.push_back({i, plane.normal, plane.d, std::pow(plane.planarity, lc.planarity_power)});
+      CachedPlane& c = planes[i];
+      // A keypoint that moved less than reuse_plane_within_m since its last search keeps that plane: its 20
+      // neighbours (map points >= min spacing apart) would be nearly the same set.
+      if (outer == 0 || (pw - c.query_w).squaredNorm() > reuse2) {
+        c.query_w = pw;
+        c.usable = false;
+        if (map_.nearest(pw, lc.neighbours, &nbrs) < lc.min_neighbours) continue;
+        const PlaneFit plane = fitPlane(nbrs.data(), nbrs.size());
+        if (!plane.valid || plane.planarity < lc.min_planarity) continue;
+        c = {pw, plane.normal, plane.d, std::pow(plane.planarity, lc.planarity_power), true};
+      }
+      if (!c.usable || std::abs(c.normal.dot(pw) + c.d) > lc.max_plane_distance_m) continue;
+      assoc.push_back({i, c.normal, c.d, c.weight});
     }
     rep.associate_ns += now() - ta;
     rep.residuals = assoc.size();
