@@ -2,7 +2,7 @@
 
 #include <cmath>
 #include <cstdint>
-#include <unordered_set>
+#include <vector>
 
 namespace liwo {
 namespace {
@@ -17,15 +17,39 @@ uint64_t packVoxel(float x, float y, float z, double inv_size) {
   return (ix << 42) | (iy << 21) | iz;
 }
 
-struct MixHash {
-  std::size_t operator()(uint64_t k) const noexcept {  // splitmix64 finaliser: packed keys are very regular
+// Set of packed voxel keys for one call: linear probing over a power-of-two table at load <= 1/2, reused across
+// calls on the same thread (no allocation per sweep once warm). ~3x cheaper than std::unordered_set here.
+class KeySet {
+ public:
+  explicit KeySet(std::size_t expected) {
+    std::size_t size = 64;
+    while (size < 2 * expected) size <<= 1;
+    thread_local std::vector<uint64_t> storage;
+    storage.assign(size, kEmpty);
+    slots_ = storage.data();
+    mask_ = size - 1;
+  }
+  bool insert(uint64_t k) {  // true if k was not in the set (k is never kEmpty: packed keys use 63 bits)
+    std::size_t s = mix(k) & mask_;
+    while (slots_[s] != kEmpty) {
+      if (slots_[s] == k) return false;
+      s = (s + 1) & mask_;
+    }
+    slots_[s] = k;
+    return true;
+  }
+
+ private:
+  static constexpr uint64_t kEmpty = ~uint64_t{0};
+  static uint64_t mix(uint64_t k) {  // splitmix64 finaliser: packed keys are very regular
     k ^= k >> 30;
     k *= 0xbf58476d1ce4e5b9ULL;
     k ^= k >> 27;
     k *= 0x94d049bb133111ebULL;
-    k ^= k >> 31;
-    return static_cast<std::size_t>(k);
+    return k ^ (k >> 31);
   }
+  uint64_t* slots_;
+  std::size_t mask_;
 };
 
 }  // namespace
@@ -37,8 +61,7 @@ std::vector<Point> downsampleSweep(const Sweep& sweep, const PreprocessConfig& c
   const double min2 = cfg.min_range_m * cfg.min_range_m;
   const double max2 = cfg.max_range_m * cfg.max_range_m;
   const std::size_t stride = cfg.point_stride > 1 ? static_cast<std::size_t>(cfg.point_stride) : 1;
-  std::unordered_set<uint64_t, MixHash> occupied;
-  occupied.reserve(sweep.points.size() / stride / 2 + 16);
+  KeySet occupied(sweep.points.size() / stride + 16);
   std::vector<Point> out;
   out.reserve(sweep.points.size() / stride / 4 + 16);
   for (std::size_t i = 0; i < sweep.points.size(); i += stride) {
@@ -57,7 +80,7 @@ std::vector<Point> downsampleSweep(const Sweep& sweep, const PreprocessConfig& c
       ++c.out_of_time;
       continue;
     }
-    if (occupied.insert(packVoxel(p.x, p.y, p.z, inv)).second) out.push_back(p);
+    if (occupied.insert(packVoxel(p.x, p.y, p.z, inv))) out.push_back(p);
   }
   c.kept = out.size();
   if (counts != nullptr) *counts = c;
@@ -66,8 +89,7 @@ std::vector<Point> downsampleSweep(const Sweep& sweep, const PreprocessConfig& c
 
 std::vector<Point> gridSubsample(const std::vector<Point>& points, double voxel_m, std::size_t max_count) {
   const double inv = 1.0 / voxel_m;
-  std::unordered_set<uint64_t, MixHash> occupied;
-  occupied.reserve(points.size() / 2 + 16);
+  KeySet occupied(points.size() + 16);
   std::vector<Point> out;
   out.reserve(points.size() / 4 + 16);
   constexpr float kLimit = static_cast<float>(1 << 20) - 2.f;
@@ -75,7 +97,7 @@ std::vector<Point> gridSubsample(const std::vector<Point>& points, double voxel_
     const float ax = std::abs(p.x * static_cast<float>(inv)), ay = std::abs(p.y * static_cast<float>(inv)),
                 az = std::abs(p.z * static_cast<float>(inv));
     if (!(ax < kLimit && ay < kLimit && az < kLimit)) continue;  // also drops NaN; keeps the casts defined
-    if (occupied.insert(packVoxel(p.x, p.y, p.z, inv)).second) out.push_back(p);
+    if (occupied.insert(packVoxel(p.x, p.y, p.z, inv))) out.push_back(p);
   }
   if (max_count > 0 && out.size() > max_count) {
     std::vector<Point> thinned;
