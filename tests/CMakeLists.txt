@@ -44,7 +44,12 @@ foreach(label unit integration concurrency vm)
           endif()
         endforeach()
       endif()
-      add_test(NAME vm.${name} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm/run-in-vm.sh ${vm_files} $<TARGET_FILE:${name}>)
+      # tests/vm/NAME.sh, if present, runs instead of run-in-vm.sh with the same arguments (to prepare guest files).
+      set(vm_runner ${CMAKE_CURRENT_SOURCE_DIR}/vm/run-in-vm.sh)
+      if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/vm/${name}.sh)
+        set(vm_runner ${CMAKE_CURRENT_SOURCE_DIR}/vm/${name}.sh)
+      endif()
+      add_test(NAME vm.${name} COMMAND ${vm_runner} ${vm_files} $<TARGET_FILE:${name}>)
       set_tests_properties(vm.${name} PROPERTIES LABELS vm TIMEOUT 300
         ENVIRONMENT "LIWO_BINARY_DIR=${CMAKE_BINARY_DIR}")
       continue()

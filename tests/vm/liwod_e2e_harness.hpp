@@ -67,9 +67,16 @@ inline std::string readText(const fs::path& p) {
 // The last `n` lines of a log, for failure messages.
 inline std::string tail(const fs::path& p, size_t n = 25) {
   const std::string text = readText(p);
-  size_t pos = text.size();
-  for (size_t k = 0; k <= n && pos > 0; ++k) pos = text.rfind('\n', pos - 1);
-  return "---- " + p.filename().string() + " (tail) ----\n" + text.substr(pos == std::string::npos ? 0 : pos);
+  size_t start = text.size();
+  for (size_t k = 0; k <= n && start > 0; ++k) {
+    const size_t nl = text.rfind('\n', start - 1);
+    if (nl == std::string::npos) {
+      start = 0;
+      break;
+    }
+    start = nl;
+  }
+  return "---- " + p.filename().string() + " (tail) ----\n" + text.substr(start) + "\n";
 }
 
 // ---------------------------------------------------------------------------------------------- processes
@@ -179,6 +186,10 @@ class DdsCollector {
       throw std::runtime_error("DDS participant: " + std::string(dds_strretcode(participant_)));
     odom_reader_ = makeReader(daemon::TopicKind::kOdometry, odometry_topic);
     status_reader_ = makeReader(daemon::TopicKind::kStatus, status_topic);
+    // Woken by data, not by polling: under QEMU TCG every idle wake-up costs the daemon CPU time.
+    waitset_ = dds_create_waitset(participant_);
+    for (const dds_entity_t r : {odom_reader_, status_reader_})
+      dds_waitset_attach(waitset_, dds_create_readcondition(r, DDS_ANY_STATE), 0);
     thread_ = std::thread([this] { loop(); });
   }
   ~DdsCollector() {
@@ -254,7 +265,7 @@ class DdsCollector {
           if (st_infos[i].valid_data) status_ = convert(*static_cast<const liwo_msg_Status*>(st_samples[i]));
         dds_return_loan(status_reader_, st_samples, ns);
       }
-      if (n <= 0) std::this_thread::sleep_for(1ms);
+      if (n <= 0 && ns <= 0) dds_waitset_wait(waitset_, nullptr, 0, DDS_MSECS(50));
     }
   }
 
@@ -275,7 +286,7 @@ class DdsCollector {
     return s;
   }
 
-  dds_entity_t participant_ = 0, odom_reader_ = 0, status_reader_ = 0;
+  dds_entity_t participant_ = 0, odom_reader_ = 0, status_reader_ = 0, waitset_ = 0;
   mutable std::mutex mu_;
   std::vector<OdomMsg> odom_;
   std::optional<StatusMsg> status_;

@@ -1,0 +1,136 @@
+// liwod end to end on this host (issue #6's integration test, issue #7's host half): a 20 s simulated drive,
+// `liwo-replay --print-config` edited to mode lio, liwod as its own process, `liwo-replay --only lidar,imu` at 1x
+// over loopback UDP, odometry taken over DDS in this process. Checks: an odometry message for every sweep after
+// a few counted initialisation rejections, the same sweeps in liwod's latency CSV and status report, ATE against
+// the simulator's ground truth, and a clean exit within 1 s of SIGTERM. The CAN (liwo mode) chain is
+// tests/vm/liwod_e2e_test.cpp.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdio>
+
+#include "../vm/liwod_e2e_harness.hpp"
+
+namespace {
+
+using namespace liwo::e2e;
+
+// Measured on the 2-core dev host (release, load ~15 from parallel builds): ATE 0.0063 m here, 0.0059 m through
+// scripts/e2e, 0.0058 m for liwo-run on the same recording. The bound leaves room for scheduling, not for a
+// broken chain (a wrong clock, extrinsic or dropped IMU gives metres).
+constexpr double kAteBoundM = 0.05;
+// The estimator's initialisation (gravity alignment, first map) refuses the first sweeps; liwo-run refuses 9.
+constexpr size_t kMaxInitialRejections = 15;
+constexpr double kDurationS = 20.0;
+
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr bool kSanitized = true;
+#else
+constexpr bool kSanitized = false;
+#endif
+
+class DaemonE2eTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    work_ = fs::temp_directory_path() / ("liwo_e2e_" + std::to_string(getpid()));
+    fs::remove_all(work_);
+    fs::create_directories(work_);
+  }
+  void TearDown() override {
+    if (!HasFailure())
+      fs::remove_all(work_);
+    else
+      std::printf("kept %s for inspection\n", work_.c_str());
+  }
+  fs::path work_;
+};
+
+TEST_F(DaemonE2eTest, LioOverLoopbackPublishesEverySweepAccurately) {
+  const fs::path rec = work_ / "sim";
+  runOk({program("liwo-sim").string(), "--scene", "urban_loop", "--seed", "1", "--duration",
+         std::to_string(kDurationS), "--out", rec.string()},
+        work_ / "sim.log", std::chrono::seconds(300));
+
+  ChainOptions o;
+  o.work = work_ / "run";
+  o.recording = rec;
+  // Ports and DDS domain per process: parallel ctest jobs and other build trees on this host never meet.
+  // Offsets are multiples of 250 so the ports never land on a DDS domain's ports (7400 + 250 d + 0..30).
+  o.port_offset = 250 * (20 + static_cast<int>(getpid() % 150));
+  o.daemon.mode = "lio";
+  o.daemon.domain = 1 + static_cast<int>(getpid() % 200);
+  if (kSanitized)  // ASan/TSan liwod is 3-10x slower: a lighter map search keeps 1x real time without drops
+    o.daemon.estimator_yaml = "preprocess: {max_keypoints: 400}\n";
+  o.replay_args = {"--only", "lidar,imu", "--rate", "1"};
+  const ChainResult r = runChain(o);
+  const std::string logs = tail(r.liwod_log) + tail(r.replay_log);
+
+  // Clean shutdown within 1 s of SIGTERM (issue #6).
+  ASSERT_TRUE(r.liwod_status.has_value()) << "liwod ignored SIGTERM for 10 s\n" << logs;
+  EXPECT_TRUE(WIFEXITED(*r.liwod_status) && WEXITSTATUS(*r.liwod_status) == 0)
+      << describeStatus(r.liwod_status) << "\n"
+      << logs;
+  EXPECT_LT(r.stop_s, 1.0) << "SIGTERM -> exit took " << r.stop_s << " s";
+
+  // Every sweep of the drive is in the CSV: 10 Hz for 20 s, the last partial one may be missing.
+  ASSERT_GE(r.rows.size(), static_cast<size_t>(kDurationS * 10) / 2) << "most sweeps never reached the estimator\n"
+                                                                     << logs;
+  EXPECT_LE(r.rows.size(), static_cast<size_t>(kDurationS * 10) + 1);
+  size_t first_published = r.rows.size(), published = 0, rejected = 0, misses = 0;
+  std::map<std::string, uint64_t> rejected_by_reason;
+  std::vector<double> e2e_ms;
+  for (size_t i = 0; i < r.rows.size(); ++i) {
+    const LatencyRow& row = r.rows[i];
+    if (i > 0) {
+      EXPECT_GT(row.seq, r.rows[i - 1].seq) << "CSV rows out of order at " << i;
+    }
+    if (row.published()) {
+      first_published = std::min(first_published, i);
+      ++published;
+      misses += row.outcome == "deadline_miss";
+      e2e_ms.push_back(row.endToEndMs());
+      EXPECT_GT(row.published_ns, row.last_packet_ns) << "seq " << row.seq;
+    } else {
+      ASSERT_EQ(row.outcome.rfind("rejected:", 0), 0u) << "seq " << row.seq << " outcome '" << row.outcome << "'";
+      ++rejected;
+      ++rejected_by_reason[row.outcome.substr(9)];
+      EXPECT_LT(i, first_published) << "sweep seq " << row.seq << " refused after tracking began: " << row.outcome;
+    }
+  }
+  EXPECT_LE(first_published, kMaxInitialRejections) << "initialisation refused " << first_published << " sweeps";
+  EXPECT_EQ(published + rejected, r.rows.size());
+
+  // One DDS odometry message per published sweep, stamped with its sweep end, nothing else.
+  EXPECT_EQ(r.odometry.size(), published) << logs;
+  std::map<int64_t, int> by_stamp;
+  for (const auto& m : r.odometry) ++by_stamp[m.t_ns];
+  for (const auto& row : r.rows) {
+    if (row.published()) {
+      EXPECT_EQ(by_stamp[row.t_end_ns], 1) << "sweep seq " << row.seq << " t_end " << row.t_end_ns;
+    }
+  }
+
+  // The status topic's counters agree with the CSV.
+  ASSERT_TRUE(r.status.has_value()) << "no status report received";
+  EXPECT_EQ(r.status->mode, "lio");
+  EXPECT_EQ(r.status->sweeps_processed, r.rows.size());
+  EXPECT_EQ(r.status->sweeps_dropped, 0u) << "the estimator fell behind (drop-oldest)";
+  // Every sweep of the drive is accounted for: a CSV row (published or refused with a reason) or dropped.
+  EXPECT_NEAR(static_cast<double>(r.rows.size() + r.status->sweeps_dropped), kDurationS * 10, 1.0);
+  EXPECT_EQ(r.status->sweeps_rejected, rejected);
+  EXPECT_EQ(r.status->rejections, rejected_by_reason);
+  EXPECT_EQ(r.status->deadline_misses, misses);
+  EXPECT_EQ(r.status->imu_overflows, 0u);
+
+  // Accuracy of what came out of DDS.
+  const auto report = evaluateOdometry(rec, r.odometry);
+  EXPECT_EQ(report.pairs.unmatched, 0u);
+  EXPECT_LT(report.ate.trans_m.rmse, kAteBoundM);
+  std::printf(
+      "e2e lio 1x: %zu sweeps, %zu published, %zu rejected at start, %zu deadline misses; ATE %.4f m; "
+      "end-to-end p50 %.2f p99 %.2f max %.2f ms; SIGTERM -> exit %.3f s\n",
+      r.rows.size(), published, rejected, misses, report.ate.trans_m.rmse, percentile(e2e_ms, 0.5),
+      percentile(e2e_ms, 0.99), percentile(e2e_ms, 1.0), r.stop_s);
+}
+
+}  // namespace
