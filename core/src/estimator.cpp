@@ -15,6 +15,7 @@
 #include "liwo/core/preintegration.hpp"
 #include "liwo/core/preprocessing.hpp"
 #include "liwo/core/so3.hpp"
+#include "liwo/core/wheel_slip.hpp"
 
 namespace liwo {
 namespace {
@@ -248,6 +249,7 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     return reject(res, SweepRejectReason::kBadInterval);
   if (initialised_ && sweep.t_end_ns <= last_end_.t_ns) return reject(res, SweepRejectReason::kNonMonotonic);
   const bool inertial = usesImu(cfg_.mode);
+  const Mode terms_mode = wheelTermsMode(cfg_.mode, wheel_slip_, cfg_.wheel_slip);  // lio while the wheel slips
   if (inertial && !initialised_ && static_init_.status() != StaticInitStatus::kDone)
     return reject(res, SweepRejectReason::kWaitingForInit);
   // With an IMU the sweep's state interval starts at the previous end (the preintegration window, Sec. IV-A.2).
@@ -349,7 +351,7 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   Eigen::Vector3d cv_dp = Eigen::Vector3d::Zero();  // predicted begin->end motion, in the begin frame
   Eigen::Quaterniond cv_dq = Eigen::Quaterniond::Identity();
   if (preint) {
-    pred = predictSweep(last_end_, *preint, gravity_w_, usesWheel(cfg_.mode));
+    pred = predictSweep(last_end_, *preint, gravity_w_, usesWheel(terms_mode));
   } else if (have_prev_end_ && last_end_.t_ns > prev_end_.t_ns) {
     const Eigen::Isometry3d T_rel = poseOf(prev_end_).inverse() * poseOf(last_end_);
     const double dt_prev = static_cast<double>(last_end_.t_ns - prev_end_.t_ns);
@@ -431,7 +433,7 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     if (inertial) {  // consistency + IMU-odometer (+ wheel) residuals over the full states (eqs. 11-13)
       const std::vector<WheelSample> wheel(wheel_.begin(), wheel_.end());
       addInertialWheelResiduals(*problem, b, e, last_end_, preint ? &*preint : nullptr, wheelAt(wheel, b.t_ns),
-                                wheelAt(wheel, e.t_ns), cfg_.mode, cfg_.inertial);
+                                wheelAt(wheel, e.t_ns), terms_mode, cfg_.inertial);
       if (!preint) {  // nothing constrains the end velocity and biases: hold them
         for (double* blk : {e.v, e.ba, e.bg})
           if (problem->HasParameterBlock(blk)) problem->SetParameterBlockConstant(blk);
@@ -502,6 +504,14 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   // --- outputs, then deskew with the optimised states and update the map (Sec. IV-D) ---
   res.state.begin = b.toState();
   res.state.end = e.toState();
+  if (usesWheel(cfg_.mode) && preint) {  // slip test of the wheel against the solution (wheel_slip.hpp)
+    const std::vector<WheelSample> wheel(wheel_.begin(), wheel_.end());
+    const WheelSlipCheck slip = checkWheelSlip(wheel_slip_, res.state.end, wheel, preint->gyroAtEnd(),
+                                               preint->T_imu_wheel(), cfg_.inertial, cfg_.wheel_slip);
+    rep.wheel_chi2 = slip.chi2;
+    rep.wheel_slip = slip.slipping;
+    if (slip.slipping) ++counters_.wheel_slip_sweeps;
+  }
   if (!inertial)
     res.state.begin.v = res.state.end.v =
         (res.state.end.p - last_end_.p) / (1e-9 * static_cast<double>(sweep.t_end_ns - last_end_.t_ns));

@@ -102,6 +102,12 @@ EstimatorConfig parseEstimatorConfig(const std::string& yaml_text, const std::st
       f = static_cast<int>(integer(c, n, k, lo, hi));
     };
   };
+  const auto B = [&](bool& f) -> H {
+    return [&c, &f](const YAML::Node& n, const std::string& k) {
+      if (!n.IsScalar() || (n.Scalar() != "true" && n.Scalar() != "false")) c.fail(k, "expected true or false");
+      f = n.Scalar() == "true";
+    };
+  };
   const auto Ns = [&](int64_t& f, double lo_s, double hi_s, bool lo_open) -> H {  // seconds in YAML, ns inside
     return [&c, &f, lo_s, hi_s, lo_open](const YAML::Node& n, const std::string& k) {
       f = static_cast<int64_t>(std::llround(num(c, n, k, lo_s, hi_s, lo_open) * 1e9));
@@ -113,6 +119,7 @@ EstimatorConfig parseEstimatorConfig(const std::string& yaml_text, const std::st
   SolverConfig& so = cfg.solver;
   LidarModeConfig& lm = cfg.lidar_mode;
   InputGuardConfig& gu = cfg.guard;
+  WheelSlipConfig& ws = cfg.wheel_slip;
   const auto section = [&](std::map<std::string, H> keys) -> H {
     return [&c, keys](const YAML::Node& n, const std::string& k) { readSection(c, n, k, keys); };
   };
@@ -158,10 +165,15 @@ EstimatorConfig parseEstimatorConfig(const std::string& yaml_text, const std::st
                                {"consistency_sigma_q_rad", D(lm.consistency_sigma_q_rad, 0, kBig)},
                                {"cv_sigma_p_m", D(lm.cv_sigma_p_m, 0, kBig)},
                                {"cv_sigma_q_rad", D(lm.cv_sigma_q_rad, 0, kBig)}})},
+       {"wheel_slip", section({{"enabled", B(ws.enabled)},
+                               {"enter_chi2", D(ws.enter_chi2, 0, kBig)},
+                               {"exit_chi2", D(ws.exit_chi2, 0, kBig)},
+                               {"exit_sweeps", I(ws.exit_sweeps, 1, 1000)}})},
        {"guard", section({{"max_sweep_duration_s", Ns(gu.max_sweep_duration_ns, 0, 100, true)},
                           {"max_time_gap_s", Ns(gu.max_time_gap_ns, 0, 1e6, true)},
                           {"min_points", Z(gu.min_points, 0, 10'000'000)}})}});
   if (pp.max_range_m <= pp.min_range_m) c.fail("preprocess.max_range_m", "must be > preprocess.min_range_m");
+  if (ws.exit_chi2 > ws.enter_chi2) c.fail("wheel_slip.exit_chi2", "must be <= wheel_slip.enter_chi2");
   if (li.min_neighbours > li.neighbours) c.fail("lidar.min_neighbours", "must be <= lidar.neighbours");
   return cfg;
 }

@@ -64,6 +64,7 @@ struct EstimatorCounters {
   uint64_t invalid_points = 0;
   uint64_t imu_rejected = 0;  // non-finite or non-monotonic samples
   uint64_t wheel_rejected = 0;
+  uint64_t wheel_slip_sweeps = 0;  // liwo sweeps ending with the wheel declared slipping (SweepReport::wheel_slip)
 };
 
 class Estimator {
@@ -99,6 +100,7 @@ class Estimator {
   VoxelMap map_;
   EstimatorStatus status_ = EstimatorStatus::kInitialising;
   EstimatorCounters counters_;
+  WheelSlipState wheel_slip_;
   bool initialised_ = false;
   NavState last_end_;
   NavState prev_end_;  // end state of the sweep before last (for the constant-velocity prediction)

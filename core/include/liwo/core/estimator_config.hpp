@@ -10,6 +10,7 @@
 #include "liwo/core/static_init.hpp"
 #include "liwo/core/types.hpp"
 #include "liwo/core/voxel_map.hpp"
+#include "liwo/core/wheel_slip.hpp"
 
 namespace liwo {
 
@@ -65,6 +66,7 @@ struct EstimatorConfig {
   StaticInitConfig static_init;
   PreintegrationConfig preintegration;
   InertialTermsConfig inertial;
+  WheelSlipConfig wheel_slip;  // liwo: drop the wheel terms while the wheel disagrees with IMU/LiDAR
 };
 
 }  // namespace liwo

@@ -33,6 +33,10 @@ struct SweepReport {
   double degeneracy_min_eigenvalue = 0.0;
   bool budget_exceeded = false;  // stopped early on the time budget; the state is the best found so far
   bool time_jump = false;        // a large gap before this sweep reset the motion prior
+  // liwo: squared whitened wheel-velocity residual at the end state (chi-square, 3 dof; 0 when not evaluated) and
+  // whether the wheel is declared slipping after this sweep (then the next sweeps run without wheel terms).
+  double wheel_chi2 = 0.0;
+  bool wheel_slip = false;
 };
 
 }  // namespace liwo
