@@ -93,3 +93,10 @@ if(LIWO_BUILD_BENCHMARKS)
     target_link_libraries(${name} PRIVATE liwo_test_common benchmark::benchmark_main)
   endforeach()
 endif()
+
+# liwod's installed unit under a real systemd (a QEMU guest that boots this host's systemd as PID 1): READY=1,
+# restart after SIGKILL, watchdog restart of a frozen liwod, clean stop. Label systemd: not run under ASan.
+if(TARGET liwod AND TARGET liwo-replay)
+  add_test(NAME vm.systemd_liwod COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm/systemd_liwod.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(vm.systemd_liwod PROPERTIES LABELS "vm;systemd" TIMEOUT 900)
+endif()
