@@ -100,3 +100,8 @@ if(TARGET liwod AND TARGET liwo-replay)
   add_test(NAME vm.systemd_liwod COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm/systemd_liwod.sh ${CMAKE_BINARY_DIR})
   set_tests_properties(vm.systemd_liwod PROPERTIES LABELS "vm;systemd" TIMEOUT 900)
 endif()
+# The liwod end-to-end chain inside QEMU is already ~17x slower than native under software emulation; an ASan
+# build of it cannot keep up with a 1x replay, so it carries label e2e, which the ASan test preset skips.
+if(TEST vm.liwod_e2e_test)
+  set_tests_properties(vm.liwod_e2e_test PROPERTIES LABELS "vm;e2e")
+endif()

@@ -172,6 +172,7 @@ struct OdomMsg {
 struct StatusMsg {
   uint64_t sweeps_processed = 0, sweeps_dropped = 0, sweeps_rejected = 0, deadline_misses = 0;
   uint64_t late_inputs = 0, imu_overflows = 0, wheel_overflows = 0;
+  std::map<std::string, uint64_t> received;  // per sensor (lidar, imu, wheel): samples that reached liwod
   std::map<std::string, uint64_t> rejections;
   std::string mode, message;
   int64_t stamp_ns = 0;
@@ -279,6 +280,8 @@ class DdsCollector {
     s.late_inputs = m.late_inputs;
     s.imu_overflows = m.imu_overflows;
     s.wheel_overflows = m.wheel_overflows;
+    for (uint32_t i = 0; i < m.sensors._length; ++i)
+      s.received[m.sensors._buffer[i].name] = m.sensors._buffer[i].received;
     for (uint32_t i = 0; i < m.rejections._length; ++i)
       s.rejections[m.rejections._buffer[i].reason] = m.rejections._buffer[i].count;
     s.mode = m.mode;
