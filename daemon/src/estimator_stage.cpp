@@ -45,7 +45,9 @@ constexpr size_t kMaxPosesPerCall = 8192;
 }  // namespace
 
 EstimatorStage::EstimatorStage(const Config& cfg)
-    : cfg_(cfg), est_(cfg.estimator, monotonicClockNs), inertial_(cfg.mode != Mode::kLidar) {
+    : cfg_(cfg),
+      est_(std::make_unique<Estimator>(cfg.estimator, monotonicClockNs)),
+      inertial_(cfg.mode != Mode::kLidar) {
   since_end_.reserve(kMaxBufferedImu);
   poses_.reserve(kMaxPosesPerCall);
 }
@@ -53,7 +55,7 @@ EstimatorStage::EstimatorStage(const Config& cfg)
 void EstimatorStage::propagate(const ImuSample& s) {
   if (s.t_ns <= hr_.t_ns) return;
   const double dt = static_cast<double>(s.t_ns - hr_.t_ns) * 1e-9;
-  const Eigen::Vector3d g = est_.config().inertial.gravity_w;  // the static initialisation's gravity
+  const Eigen::Vector3d g = est_->config().inertial.gravity_w;  // the static initialisation's gravity
   const Eigen::Vector3d w = s.gyro_radps - hr_.bg;
   const Eigen::Vector3d a_w = hr_.q * (s.acc_mps2 - hr_.ba) + g;
   hr_.p += hr_.v * dt + 0.5 * a_w * dt * dt;
@@ -64,11 +66,52 @@ void EstimatorStage::propagate(const ImuSample& s) {
 }
 
 OdometryOut EstimatorStage::poseOut() const {
-  return toOdometry(hr_, hr_gyro_);
+  return toOdometry(toOutputFrame(hr_), hr_gyro_);
+}
+
+NavState EstimatorStage::toOutputFrame(const NavState& x) const {
+  NavState y = x;
+  y.p = frame_q_ * x.p + frame_p_;
+  y.q = frame_q_ * x.q;
+  y.v = frame_q_ * x.v;
+  return y;
+}
+
+bool EstimatorStage::restartOnClockJump(ClockTrack& track, int64_t t_ns, int64_t host_ns, const char* what) {
+  // Sensor time that lags the host (samples queued while the estimator was busy, all handed over at once) is not
+  // a jump, nor a pause (a LiDAR gap: sensor and host time pass alike), nor a replay at a few times real time.
+  const int64_t step_ns = t_ns - track.t_ns;
+  const int64_t host_step_ns = host_ns - track.host_ns;
+  const bool jumped = track.seen && (step_ns < -kClockJumpNs || step_ns > 2 * host_step_ns + kClockJumpNs);
+  track = {true, t_ns, host_ns};
+  if (!jumped) return false;
+  // The pose to continue from: the newest high-rate state, or (LiDAR only) the last sweep end.
+  if (!carry_) {
+    if (inertial_ && have_end_)
+      carry_ = toOutputFrame(hr_);
+    else if (last_end_)
+      carry_ = toOutputFrame(*last_end_);
+  }
+  // Integrating across the jump would give a wild pose, and refusing the new times would stop odometry for
+  // good; a fresh estimator re-initialises (at the next standstill in lio/liwo) on the new clock instead.
+  est_ = std::make_unique<Estimator>(cfg_.estimator, monotonicClockNs);
+  ++clock_resets_;
+  have_end_ = false;
+  last_end_.reset();
+  since_end_.clear();
+  last_pose_t_ns_ = INT64_MIN;
+  consecutive_rejections_ = 0;
+  state_ = EstimatorState::kInitialising;
+  imu_clock_ = {};
+  sweep_clock_ = {};
+  track = {true, t_ns, host_ns};  // the new time base starts here
+  reset_note_ = std::string(what) + " clock jumped by " + std::to_string(static_cast<double>(step_ns) * 1e-9) +
+                " s: estimator restarted (" + std::to_string(clock_resets_) + " so far)";
+  return true;
 }
 
 void EstimatorStage::addImu(const ImuSample& s) {
-  est_.addImu(s);
+  est_->addImu(s);
   if (!inertial_ || (!since_end_.empty() && s.t_ns <= since_end_.back().t_ns)) return;
   // Bounded without allocating: only before the first sweep (or after a very long pause) does it fill up.
   if (since_end_.size() == since_end_.capacity())
@@ -83,7 +126,7 @@ void EstimatorStage::addImu(const ImuSample& s) {
 }
 
 void EstimatorStage::processSweep(const Sweep& sweep, EstimatorOutput& out) {
-  const SweepResult r = est_.processSweep(sweep);
+  const SweepResult r = est_->processSweep(sweep);
   out.report = r.report;
   out.reject_reason = r.accepted ? SweepRejectReason::kNone : r.reason;
   if (!r.accepted) {
@@ -99,6 +142,20 @@ void EstimatorStage::processSweep(const Sweep& sweep, EstimatorOutput& out) {
   consecutive_rejections_ = 0;
   state_ = fromCore(r.status);
   const NavState& end = r.state.end;
+  last_end_ = end;
+  if (carry_) {
+    // First end state after a restart: continue the output frame from the last pose before it.
+    const Eigen::Quaterniond dq = carry_->q * end.q.conjugate();
+    if (inertial_) {  // both frames are gravity-aligned: only a rotation about z may differ
+      const Eigen::Matrix3d r_out = carry_->q.toRotationMatrix(), r_est = end.q.toRotationMatrix();
+      const double dyaw = std::atan2(r_out(1, 0), r_out(0, 0)) - std::atan2(r_est(1, 0), r_est(0, 0));
+      frame_q_ = Eigen::Quaterniond(Eigen::AngleAxisd(dyaw, Eigen::Vector3d::UnitZ()));
+    } else {
+      frame_q_ = dq.normalized();
+    }
+    frame_p_ = carry_->p - frame_q_ * end.p;
+    carry_.reset();
+  }
   const double sweep_s = std::max(1e-3, static_cast<double>(sweep.t_end_ns - sweep.t_begin_ns) * 1e-9);
 
   // Angular rate at the end: the newest gyro sample not after t_end (LiDAR mode: the sweep's own rotation).
@@ -110,7 +167,7 @@ void EstimatorStage::processSweep(const Sweep& sweep, EstimatorOutput& out) {
   } else {
     gyro = so3::logQ(r.state.begin.q.conjugate() * end.q) / sweep_s + end.bg;
   }
-  OdometryOut odom = toOdometry(end, gyro);
+  OdometryOut odom = toOdometry(toOutputFrame(end), gyro);
   odom.pose_cov = toArray(r.covariance_end);  // [p, theta] = ROS's (x y z rx ry rz)
   // Twist covariance (diagonal, approximate): the velocity follows from two poses a sweep apart; the angular
   // rate is one gyro sample (white noise over the IMU period) or, LiDAR-only, a rotation over the sweep.
@@ -148,11 +205,22 @@ void EstimatorStage::processSweep(const Sweep& sweep, EstimatorOutput& out) {
 EstimatorOutput EstimatorStage::operator()(const EstimatorInput& in) {
   poses_.clear();
   EstimatorOutput out;
-  for (const ImuSample& s : in.imu) addImu(s);
-  for (const WheelSample& w : in.wheel) est_.addWheel(w);
-  if (in.sweep != nullptr) processSweep(*in.sweep, out);
+  const int64_t host_ns = monotonicClockNs();
+  for (const ImuSample& s : in.imu) {
+    restartOnClockJump(imu_clock_, s.t_ns, host_ns, "IMU");
+    addImu(s);
+  }
+  for (const WheelSample& w : in.wheel) est_->addWheel(w);
+  if (in.sweep != nullptr) {
+    restartOnClockJump(sweep_clock_, in.sweep->t_end_ns, host_ns, "LiDAR");
+    processSweep(*in.sweep, out);
+  }
   out.poses = poses_;
   out.state = state_;
+  if (!reset_note_.empty() && state_ == EstimatorState::kInitialising)
+    out.message = out.message.empty() ? reset_note_ : reset_note_ + "; " + out.message;
+  else
+    reset_note_.clear();
   return out;
 }
 

@@ -160,10 +160,10 @@ void LidarReceiver::Impl::packet(SweepInlet& inlet, const UdpDatagram& d, const 
     if (log_no_clock()) spdlog::warn("lidar: packet dropped, IMU clock not known yet ({} so far)", log_no_clock.n);
     return;
   }
-  if (const uint64_t j = clock.jumps(); j != clock_jumps_seen) {
+  if (const uint64_t j = clock.reanchors(); j != clock_jumps_seen) {
     clock_jumps_seen = j;
     decoder.resetTime();  // resolve the hour against the re-anchored clock, not the previous packet
-    spdlog::warn("lidar: estimator clock re-anchored; resolving packet times afresh");
+    spdlog::warn("lidar: host clock stepped, estimator clock re-anchored; resolving packet times afresh");
   }
   const int64_t host_ns = d.kernel_t_ns != 0 ? d.kernel_t_ns : now.real_ns;
   points.clear();
@@ -253,6 +253,7 @@ struct ImuReceiver::Impl {
   uint64_t kernel_drops_seen = 0;
   uint64_t lost_seen = 0;
   uint64_t jumps_seen = 0;
+  uint64_t reanchors_seen = 0;
   RateLimit log_socket, log_malformed, log_dropped, log_lost, log_error;
 };
 
@@ -292,11 +293,18 @@ void ImuReceiver::Impl::poll(SampleInlet<ImuSample>& inlet) {
       lost_seen = ss.lost;
       if (log_lost()) spdlog::warn("imu: {} datagrams lost so far (sequence gaps {})", ss.lost, ss.gaps);
     }
-    clock.observe(s->t_ns, d.kernel_t_ns != 0 ? d.kernel_t_ns : now.real_ns);
+    const int64_t rx_real_ns = d.kernel_t_ns != 0 ? d.kernel_t_ns : now.real_ns;
+    s->t_ns = clock.observe(s->t_ns, rx_real_ns, now.monoOf(rx_real_ns));
     if (const uint64_t j = clock.jumps(); j != jumps_seen) {
       jumps_seen = j;
-      spdlog::warn("imu: sensor clock jumped; estimator clock re-anchored (offset {} ns, {} jumps)",
-                   clock.offsetNs(), j);
+      spdlog::warn(
+          "imu: sensor clock jumped; its stamps are corrected by {:.6f} s to keep the estimator clock "
+          "continuous ({} jumps so far)",
+          1e-9 * static_cast<double>(clock.correctionNs()), j);
+    }
+    if (const uint64_t r = clock.reanchors(); r != reanchors_seen) {
+      reanchors_seen = r;
+      spdlog::warn("imu: host clock (CLOCK_REALTIME) stepped; estimator clock re-anchored ({} so far)", r);
     }
     s->t_ns += time_offset_ns;
     inlet.push(*s);

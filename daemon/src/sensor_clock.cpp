@@ -17,19 +17,35 @@ void SensorClock::reanchor(int64_t diff_ns, int64_t host_rx_ns) {
   offset_ns_.store(diff_ns, std::memory_order_release);
 }
 
-void SensorClock::observe(int64_t sensor_t_ns, int64_t host_rx_ns) {
-  const int64_t diff_ns = sensor_t_ns - host_rx_ns;
+int64_t SensorClock::observe(int64_t sensor_t_ns, int64_t host_rx_ns, int64_t host_mono_ns) {
+  // Whether the host's CLOCK_REALTIME stepped since the last sample (CLOCK_MONOTONIC never does).
+  bool host_stepped = false;
+  if (host_mono_ns != INT64_MIN) {
+    const int64_t real_minus_mono_ns = host_rx_ns - host_mono_ns;
+    host_stepped = have_mono_ && std::llabs(real_minus_mono_ns - real_minus_mono_ns_) > kJumpNs / 2;
+    real_minus_mono_ns_ = real_minus_mono_ns;
+    have_mono_ = true;
+  }
+  const int64_t t_ns = sensor_t_ns + correction_ns_;
+  const int64_t diff_ns = t_ns - host_rx_ns;
   if (!known_.load(std::memory_order_relaxed)) {
     reanchor(diff_ns, host_rx_ns);
     known_.store(true, std::memory_order_release);
-    return;
+    return t_ns;
   }
   const int64_t offset_ns = offset_ns_.load(std::memory_order_relaxed);
-  // A sensor clock step (or a host clock step, e.g. NTP) moves every later diff: follow it at once.
-  if (std::llabs(diff_ns - offset_ns) > kJumpNs || host_rx_ns < bucket_start_ns_ - kJumpNs) {
+  if (host_stepped || host_rx_ns < bucket_start_ns_ - kJumpNs) {
+    // The host clock moved under a steady sensor: the same sensor times now map from other host stamps.
     reanchor(diff_ns, host_rx_ns);
+    reanchors_.fetch_add(1, std::memory_order_relaxed);
+    return t_ns;
+  }
+  if (std::llabs(diff_ns - offset_ns) > kJumpNs) {
+    // The IMU's clock stepped: take the step out of this and every later stamp (to the minimum-delay estimate,
+    // so the corrected time is as if this sample had the window's smallest delay).
+    correction_ns_ -= diff_ns - offset_ns;
     jumps_.fetch_add(1, std::memory_order_relaxed);
-    return;
+    return sensor_t_ns + correction_ns_;
   }
   // Open new buckets for the host time that passed; after a long silence every old bucket is gone.
   int opened = 0;
@@ -49,6 +65,7 @@ void SensorClock::observe(int64_t sensor_t_ns, int64_t host_rx_ns) {
   for (int i = 0; i < kBuckets; ++i)
     if (used_[i]) best = std::max(best, best_ns_[i]);
   if (best != offset_ns) offset_ns_.store(best, std::memory_order_release);
+  return t_ns;
 }
 
 }  // namespace liwo::daemon

@@ -102,6 +102,7 @@ TEST_F(DaemonEstimatorStageTest, PosesFollowTheGroundTruthAtImuRate) {
   EXPECT_GE(odometry.size(), sweeps - 15);
   EXPECT_EQ(states.back(), EstimatorState::kTracking);
   EXPECT_EQ(stage.state(), EstimatorState::kTracking);
+  EXPECT_EQ(stage.clockResets(), 0u) << "a steady IMU clock is not a jump";
 
   const eval::Trajectory gt = eval::readTum(dir_ / "ground_truth.tum");
   eval::Trajectory est_odom, est_pose;
@@ -140,6 +141,106 @@ TEST_F(DaemonEstimatorStageTest, PosesFollowTheGroundTruthAtImuRate) {
       "sweeps %zu, odometry ATE %.3f m, pose RMSE %.3f m (worst %.3f), %zu poses, max gap %.1f ms, "
       "max step %.3f m\n",
       sweeps, ate.trans_m.rmse, rmse, worst_m, poses.size(), max_gap_s * 1e3, max_step_m);
+}
+
+// A sensor clock jump (+-1 h, as after a GPS/PTP re-sync) halfway through the drive: the stage restarts the
+// estimator on the new time base instead of integrating across the jump (a wild pose) or refusing every later
+// sample (odometry stopped for good). Until the fresh estimator is initialised nothing is published, and nothing
+// published, before or after, jumps.
+struct JumpRun {
+  uint64_t resets = 0;
+  size_t odometry_before = 0, odometry_after = 0, poses_after = 0;
+  EstimatorState state_after_jump = EstimatorState::kTracking;
+  std::string message_after_jump;
+  double max_step_m = 0.0;
+  eval::Trajectory odometry;  // the sweep odometry, stamps with the jump undone
+};
+
+JumpRun runWithClockJump(const fs::path& dir, int64_t jump_ns, Mode mode, size_t jump_sweep) {
+  RecordingReader rec(dir);
+  daemon::Config cfg;
+  cfg.mode = mode;
+  cfg.estimator.mode = mode;
+  cfg.estimator.extrinsics = recordingExtrinsics(rec.manifest());
+  cfg.extrinsics = cfg.estimator.extrinsics;
+  EstimatorStage stage(cfg);
+  std::vector<ImuSample> imu = rec.imu();
+  JumpRun run;
+  std::vector<OdometryOut> all;
+  size_t next = 0, sweeps = 0;
+  bool jumped = false;
+  Sweep sweep;
+  while (rec.nextSweep(sweep)) {
+    if (++sweeps == jump_sweep) {
+      jumped = true;
+      for (size_t k = next; k < imu.size(); ++k) imu[k].t_ns += jump_ns;
+    }
+    if (jumped) {
+      sweep.t_begin_ns += jump_ns;
+      sweep.t_end_ns += jump_ns;
+      for (Point& p : sweep.points) p.t_ns += jump_ns;
+    }
+    while (next < imu.size() && imu[next].t_ns < sweep.t_end_ns) {
+      const EstimatorOutput out = stage({nullptr, {&imu[next], 1}, {}});
+      all.insert(all.end(), out.poses.begin(), out.poses.end());
+      if (jumped) run.poses_after += out.poses.size();
+      ++next;
+    }
+    const std::span<const ImuSample> covering =
+        next < imu.size() ? std::span<const ImuSample>(&imu[next++], 1) : std::span<const ImuSample>();
+    const EstimatorOutput out = stage({&sweep, covering, {}});
+    all.insert(all.end(), out.poses.begin(), out.poses.end());
+    if (sweeps == jump_sweep) {
+      run.state_after_jump = out.state;
+      run.message_after_jump = out.message;
+    }
+    if (out.odometry) {
+      (jumped ? run.odometry_after : run.odometry_before) += 1;
+      all.push_back(*out.odometry);
+      OdometryOut o = *out.odometry;
+      if (jumped) o.t_ns -= jump_ns;  // back on the ground truth's time base
+      run.odometry.push_back(stamped(o));
+    }
+  }
+  // Consecutive outputs in arrival order (odometry and high-rate poses): never a jump in position.
+  for (size_t k = 1; k < all.size(); ++k)
+    run.max_step_m = std::max(run.max_step_m, (all[k].p - all[k - 1].p).norm());
+  run.resets = stage.clockResets();
+  return run;
+}
+
+TEST_F(DaemonEstimatorStageTest, ClockJumpRestartsTheEstimatorAndContinuesTheTrajectory) {
+  const eval::Trajectory gt = eval::readTum(dir_ / "ground_truth.tum");
+  for (const Mode mode : {Mode::kLidar, Mode::kLio}) {
+    for (const int64_t jump_ns : {int64_t{3'600'000'000'000}, int64_t{-3'600'000'000'000}}) {
+      SCOPED_TRACE(std::string(modeName(mode)) + ", jump " + std::to_string(jump_ns / 1'000'000'000) + " s");
+      // The vehicle has been driving for 3 s at sweep 70 (about 9 m from the start).
+      const JumpRun run = runWithClockJump(dir_, jump_ns, mode, 70);
+      EXPECT_EQ(run.resets, 1u);
+      EXPECT_GT(run.odometry_before, 50u);
+      EXPECT_NE(run.message_after_jump.find("clock jumped"), std::string::npos) << run.message_after_jump;
+      EXPECT_LT(run.max_step_m, 1.0) << "the output jumped (a sweep apart at <= 8 m/s: < 0.8 m)";
+      if (mode == Mode::kLidar) {
+        // No initialisation to wait for: the next sweep restarts the odometry, continuing the trajectory.
+        EXPECT_GE(run.odometry_after, 25u);
+        const eval::Association pairs = eval::associate(gt, run.odometry, 0.02);
+        ASSERT_EQ(pairs.est_index.size(), run.odometry.size());
+        const eval::AteResult ate = eval::computeAte(pairs.gt, pairs.est, eval::AlignMode::kSE3);
+        EXPECT_LT(ate.trans_m.rmse, 0.3) << "odometry across the restart";
+        std::printf("  ATE across the restart %.3f m\n", ate.trans_m.rmse);
+      } else {
+        // lio restarts from a static initialisation: nothing is published until then.
+        EXPECT_EQ(run.state_after_jump, EstimatorState::kInitialising);
+        const eval::Association pairs = eval::associate(gt, run.odometry, 0.02);
+        const eval::AteResult ate = eval::computeAte(pairs.gt, pairs.est, eval::AlignMode::kSE3);
+        std::printf("  lio ATE across the restart %.3f m\n", ate.trans_m.rmse);
+      }
+      std::printf("%s jump %+lld s: %llu reset(s), odometry %zu before / %zu after, max step %.3f m\n",
+                  std::string(modeName(mode)).c_str(), static_cast<long long>(jump_ns / 1'000'000'000),
+                  static_cast<unsigned long long>(run.resets), run.odometry_before, run.odometry_after,
+                  run.max_step_m);
+    }
+  }
 }
 
 }  // namespace

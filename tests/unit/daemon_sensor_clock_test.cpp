@@ -1,5 +1,6 @@
 // SensorClock: the host -> IMU clock offset follows the smallest transport delay of a ~2 s window, ignores
-// queueing jitter, follows slow changes once the old minimum leaves the window, and re-anchors at once on jumps.
+// queueing jitter, follows slow changes once the old minimum leaves the window, absorbs jumps of the IMU's
+// clock, and re-anchors at once on steps of the host clock.
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -86,26 +87,55 @@ TEST(SensorClock, FollowsSlowDrift) {
   EXPECT_GE(c.offsetNs(), truth - 2 * kSec / 10'000 - 1);  // 2 s window x 100 ppm
 }
 
-TEST(SensorClock, JumpReanchorsAtOnce) {
+TEST(SensorClock, SensorClockJumpIsAbsorbed) {
   SensorClock c;
   for (int i = 0; i < 500; ++i) feed(c, kHost0 + i * kMs, 2 * kMs);
   ASSERT_EQ(c.offsetNs(), kTrueOffset - 2 * kMs);
-  // The sensor clock steps back by 10 s (e.g. a PTP re-lock): the next sample re-anchors, even with a larger
-  // delay than the old minimum (the old window is meaningless now).
-  const int64_t new_offset = kTrueOffset - 10 * kSec;
-  feed(c, kHost0 + 500 * kMs, 3 * kMs, new_offset);
+  // The IMU's clock steps back by 10 s (e.g. a PTP re-lock): the estimator clock does not. The sample's time is
+  // corrected to the window's estimate (as if it had the minimum delay), and so is every later one.
+  const int64_t stepped = kTrueOffset - 10 * kSec;
+  const int64_t host_send = kHost0 + 500 * kMs;
+  EXPECT_EQ(c.observe(host_send + stepped, host_send + 3 * kMs), host_send + 3 * kMs + kTrueOffset - 2 * kMs);
   EXPECT_EQ(c.jumps(), 1u);
-  EXPECT_EQ(c.offsetNs(), new_offset - 3 * kMs);
-  for (int i = 501; i < 600; ++i) feed(c, kHost0 + i * kMs, 2 * kMs, new_offset);
-  EXPECT_EQ(c.offsetNs(), new_offset - 2 * kMs);
-  // A forward step by 1.5 s counts too; a 0.9 s delay spike does not (below the 1 s threshold) but is ignored
-  // as a slow sample.
-  feed(c, kHost0 + 600 * kMs, 2 * kMs, new_offset + 1500 * kMs);
+  EXPECT_EQ(c.reanchors(), 0u);
+  // That sample was 1 ms slower than the window's fastest: the corrected clock runs 1 ms ahead from here on (the
+  // price of correcting at once), and the host mapping follows it through the window.
+  EXPECT_EQ(c.correctionNs(), 10 * kSec + kMs);
+  EXPECT_EQ(c.offsetNs(), kTrueOffset - 2 * kMs) << "host stamps map as before";
+  for (int i = 501; i < 600; ++i) {
+    const int64_t t = kHost0 + i * kMs;
+    ASSERT_EQ(c.observe(t + stepped, t + 2 * kMs), t + kTrueOffset + kMs) << "sample " << i;
+  }
+  EXPECT_EQ(c.jumps(), 1u);
+  EXPECT_EQ(c.offsetNs(), kTrueOffset - kMs);
+  // +1 h (the fault table's case): absorbed the same way. A 0.9 s delay spike is not a jump (below 1 s).
+  const int64_t t600 = kHost0 + 600 * kMs;
+  EXPECT_EQ(c.observe(t600 + stepped + 3600 * kSec, t600 + 2 * kMs), t600 + kTrueOffset + kMs);
   EXPECT_EQ(c.jumps(), 2u);
-  EXPECT_EQ(c.offsetNs(), new_offset + 1500 * kMs - 2 * kMs);
-  feed(c, kHost0 + 601 * kMs, 900 * kMs, new_offset + 1500 * kMs);
+  const int64_t t601 = kHost0 + 601 * kMs;
+  EXPECT_EQ(c.observe(t601 + stepped + 3600 * kSec, t601 + 900 * kMs), t601 + kTrueOffset + kMs);
   EXPECT_EQ(c.jumps(), 2u);
-  EXPECT_EQ(c.offsetNs(), new_offset + 1500 * kMs - 2 * kMs);
+  EXPECT_EQ(c.reanchors(), 0u);
+  EXPECT_EQ(c.offsetNs(), kTrueOffset - kMs);
+}
+
+TEST(SensorClock, HostClockStepReanchorsWithoutTouchingSensorTime) {
+  SensorClock c;
+  const int64_t mono0 = 5 * kSec;  // CLOCK_MONOTONIC runs steadily beside CLOCK_REALTIME
+  for (int i = 0; i < 500; ++i) {
+    const int64_t t = kHost0 + i * kMs;
+    c.observe(t + kTrueOffset, t + 2 * kMs, mono0 + i * kMs + 2 * kMs);
+  }
+  ASSERT_EQ(c.offsetNs(), kTrueOffset - 2 * kMs);
+  // NTP steps CLOCK_REALTIME forward by 30 s; the IMU and CLOCK_MONOTONIC do not move.
+  for (int i = 500; i < 600; ++i) {
+    const int64_t t = kHost0 + i * kMs;
+    const int64_t sensor = t + kTrueOffset;
+    ASSERT_EQ(c.observe(sensor, t + 30 * kSec + 2 * kMs, mono0 + i * kMs + 2 * kMs), sensor) << "sample " << i;
+  }
+  EXPECT_EQ(c.reanchors(), 1u);
+  EXPECT_EQ(c.jumps(), 0u);
+  EXPECT_EQ(c.offsetNs(), kTrueOffset - 30 * kSec - 2 * kMs) << "new host stamps map onto the same sensor time";
 }
 
 TEST(SensorClock, LongSilenceForgetsTheOldWindow) {

@@ -7,6 +7,9 @@
 #include <liwo/core/estimator.hpp>
 #include <liwo/daemon/config.hpp>
 #include <liwo/daemon/pipeline.hpp>
+#include <memory>
+#include <optional>
+#include <string>
 #include <vector>
 
 namespace liwo::daemon {
@@ -15,6 +18,11 @@ class EstimatorStage {
  public:
   // After this many consecutive refused sweeps (solver failures, bad input) while tracking the state is "lost".
   static constexpr int kLostAfterRejections = 5;
+  // A step of the estimator clock (IMU samples or sweep ends) that the host's monotonic clock does not explain
+  // (backwards by more than this, or ahead by more than this plus twice the host's elapsed time) is a clock jump,
+  // not a pause. The receivers absorb jumps of the IMU's clock (SensorClock); this catches what gets past them
+  // (e.g. a host clock step in lidar mode): the estimator restarts on the new time base.
+  static constexpr int64_t kClockJumpNs = 1'000'000'000;
 
   explicit EstimatorStage(const Config& cfg);
   EstimatorStage(const EstimatorStage&) = delete;
@@ -23,7 +31,8 @@ class EstimatorStage {
   // The PipelineSlots::estimator callback (estimator thread only). The output's `poses` point into this object.
   EstimatorOutput operator()(const EstimatorInput& in);
 
-  const Estimator& estimator() const { return est_; }
+  const Estimator& estimator() const { return *est_; }
+  uint64_t clockResets() const { return clock_resets_; }
   EstimatorState state() const { return state_; }
 
  private:
@@ -32,9 +41,18 @@ class EstimatorStage {
   // Moves the high-rate state to `s` (one IMU step) and appends a pose when it advanced.
   void propagate(const ImuSample& s);
   OdometryOut poseOut() const;
+  struct ClockTrack {
+    bool seen = false;
+    int64_t t_ns = 0, host_ns = 0;
+  };
+  // True when `t_ns` (the next time of one stream) shows a clock jump; then the estimator and the high-rate state
+  // start over, and the output frame is carried over (see frame_q_).
+  bool restartOnClockJump(ClockTrack& track, int64_t t_ns, int64_t host_ns, const char* what);
+  // An estimator-frame state in the output frame.
+  NavState toOutputFrame(const NavState& x) const;
 
   Config cfg_;
-  Estimator est_;
+  std::unique_ptr<Estimator> est_;
   bool inertial_;
   EstimatorState state_ = EstimatorState::kInitialising;
   int consecutive_rejections_ = 0;
@@ -44,6 +62,16 @@ class EstimatorStage {
   std::vector<ImuSample> since_end_;  // IMU samples newer than the last end state (re-propagation after a sweep)
   std::vector<OdometryOut> poses_;    // this call's high-rate poses
   int64_t last_pose_t_ns_ = INT64_MIN;
+  ClockTrack imu_clock_, sweep_clock_;
+  uint64_t clock_resets_ = 0;
+  // Output frame <- estimator frame: identity until a restart; then chosen at the fresh estimator's first end
+  // state so that it continues from the last pose published before the restart (position, and yaw only when
+  // gravity fixes roll and pitch), instead of starting over at the origin.
+  Eigen::Quaterniond frame_q_ = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d frame_p_ = Eigen::Vector3d::Zero();
+  std::optional<NavState> last_end_;  // estimator frame
+  std::optional<NavState> carry_;     // output frame: the last pose before a restart, until the next end state
+  std::string reset_note_;
 };
 
 }  // namespace liwo::daemon

@@ -10,6 +10,7 @@
 // sensors.<name>.time_offset_ns is added on top.
 #include <array>
 #include <atomic>
+#include <climits>
 #include <cstdint>
 #include <liwo/daemon/config.hpp>
 #include <liwo/daemon/pipeline.hpp>
@@ -19,17 +20,26 @@
 namespace liwo::daemon {
 
 // host CLOCK_REALTIME -> estimator clock. Written by the IMU receiver thread, read by the others (lock-free).
+// The estimator clock is the IMU's clock as first seen, kept continuous: a later step of the IMU's clock (a
+// GPS/PTP re-sync, a sensor reset, a fault: |change| > 1 s against the host) is absorbed into a correction of the
+// IMU's stamps, so the estimator neither integrates across it nor refuses every later sample; a step of the host's
+// CLOCK_REALTIME (NTP) is told apart with CLOCK_MONOTONIC and only re-anchors the offset. Both are counted.
 class SensorClock {
  public:
-  // The IMU receiver reports each sample: sensor time and kernel receive time (CLOCK_REALTIME) of its datagram.
-  // The offset follows the smallest transport delay seen over a sliding window, so queueing jitter does not
-  // move it, and a sensor clock jump (|change| > 1 s) re-anchors at once (counted).
-  void observe(int64_t sensor_t_ns, int64_t host_rx_ns);
+  // The IMU receiver reports each sample: sensor time, kernel receive time (CLOCK_REALTIME) of its datagram and
+  // CLOCK_MONOTONIC at about that time (INT64_MIN: unknown, the host clock is taken as steady). Returns the
+  // sample's time on the estimator clock. The offset follows the smallest transport delay seen over a sliding
+  // window, so queueing jitter does not move it.
+  int64_t observe(int64_t sensor_t_ns, int64_t host_rx_ns, int64_t host_mono_ns = INT64_MIN);
   bool known() const { return known_.load(std::memory_order_acquire); }
   // host time on the estimator clock; identity while unknown (or in lidar mode, where nobody observes).
   int64_t toSensor(int64_t host_ns) const { return host_ns + offset_ns_.load(std::memory_order_acquire); }
   int64_t offsetNs() const { return offset_ns_.load(std::memory_order_acquire); }
+  // Steps of the IMU's own clock absorbed so far, and the correction now added to its stamps.
   uint64_t jumps() const { return jumps_.load(std::memory_order_relaxed); }
+  int64_t correctionNs() const { return correction_ns_; }  // IMU thread only
+  // Steps of the host's CLOCK_REALTIME (the offset re-anchored; host stamps must be resolved afresh).
+  uint64_t reanchors() const { return reanchors_.load(std::memory_order_relaxed); }
 
  private:
   // The window is kBuckets buckets of kBucketNs host time: the oldest leaves as a new one opens, so the minimum
@@ -42,6 +52,10 @@ class SensorClock {
   std::atomic<int64_t> offset_ns_{0};
   std::atomic<bool> known_{false};
   std::atomic<uint64_t> jumps_{0};
+  std::atomic<uint64_t> reanchors_{0};
+  int64_t correction_ns_ = 0;       // added to the IMU's stamps (sum of its absorbed steps)
+  int64_t real_minus_mono_ns_ = 0;  // host CLOCK_REALTIME - CLOCK_MONOTONIC at the last sample
+  bool have_mono_ = false;
   // IMU-thread-only window state: per bucket the largest sensor - host difference (= the smallest delay).
   std::array<int64_t, kBuckets> best_ns_{};
   std::array<bool, kBuckets> used_{};
