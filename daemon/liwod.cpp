@@ -177,9 +177,11 @@ int main(int argc, char** argv) {
   spdlog::info(
       "counters: lidar_packets {} lidar_rejected {} sweeps_received {} sweeps_dropped {} sweeps_processed {} "
       "sweeps_rejected {} late_inputs {} deadline_misses {} imu_received {} imu_rejected {} imu_overflows {} "
-      "wheel_received {} wheel_rejected {} wheel_overflows {} publish_errors {} poses_published {}",
+      "imu_lost {} imu_clock_jumps {} wheel_received {} wheel_rejected {} wheel_overflows {} wheel_lost {} "
+      "publish_errors {} poses_published {}",
       c.lidar_packets, c.lidar_rejected, c.sweeps_received, c.sweeps_dropped, c.sweeps_processed,
       c.sweeps_rejected, c.late_inputs, c.deadline_misses, c.imu_received, c.imu_rejected, c.imu_overflows,
-      c.wheel_received, c.wheel_rejected, c.wheel_overflows, c.publish_errors, c.poses_published);
+      c.imu_lost, c.imu_clock_jumps, c.wheel_received, c.wheel_rejected, c.wheel_overflows, c.wheel_lost,
+      c.publish_errors, c.poses_published);
   return 0;
 }

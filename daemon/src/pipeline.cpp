@@ -40,11 +40,12 @@ Pipeline::Pipeline(const Config& cfg, PipelineSlots slots, Notifier& notifier, P
               counters_.sweeps_dropped),
       imu_q_(opt.imu_capacity),
       wheel_q_(opt.wheel_capacity),
-      inlets_{SweepInlet(sweeps_, counters_),
-              SampleInlet<ImuSample>(imu_q_, counters_.imu_received, counters_.imu_overflows,
-                                     counters_.imu_rejected, "IMU"),
-              SampleInlet<WheelSample>(wheel_q_, counters_.wheel_received, counters_.wheel_overflows,
-                                       counters_.wheel_rejected, "wheel")} {}
+      inlets_{
+          SweepInlet(sweeps_, counters_),
+          SampleInlet<ImuSample>(imu_q_, counters_.imu_received, counters_.imu_overflows, counters_.imu_rejected,
+                                 "IMU", &counters_.imu_lost, &counters_.imu_clock_jumps),
+          SampleInlet<WheelSample>(wheel_q_, counters_.wheel_received, counters_.wheel_overflows,
+                                   counters_.wheel_rejected, "wheel", &counters_.wheel_lost)} {}
 
 Pipeline::~Pipeline() {
   stop();
@@ -301,14 +302,15 @@ StatusReport Pipeline::makeReport(int64_t /*now_ns*/, double period_s) {
   r.mode = cfg_.mode;
   r.sensors.push_back({"lidar", rate(c.sweeps_received, prev_.sweeps_received), c.sweeps_received,
                        c.sweeps_dropped, static_cast<uint32_t>(sweeps_.depth()),
-                       static_cast<uint32_t>(sweeps_.capacity())});
+                       static_cast<uint32_t>(sweeps_.capacity()), c.lidar_rejected, 0, 0});
   if (cfg_.mode != Mode::kLidar)
     r.sensors.push_back({"imu", rate(c.imu_received, prev_.imu_received), c.imu_received, c.imu_overflows,
-                         static_cast<uint32_t>(imu_q_.depth()), static_cast<uint32_t>(imu_q_.capacity())});
+                         static_cast<uint32_t>(imu_q_.depth()), static_cast<uint32_t>(imu_q_.capacity()),
+                         c.imu_rejected, c.imu_lost, c.imu_clock_jumps});
   if (cfg_.mode == Mode::kLiwo)
     r.sensors.push_back({"wheel", rate(c.wheel_received, prev_.wheel_received), c.wheel_received,
                          c.wheel_overflows, static_cast<uint32_t>(wheel_q_.depth()),
-                         static_cast<uint32_t>(wheel_q_.capacity())});
+                         static_cast<uint32_t>(wheel_q_.capacity()), c.wheel_rejected, c.wheel_lost, 0});
   r.sweeps_processed = c.sweeps_processed;
   r.sweeps_dropped = c.sweeps_dropped;
   r.deadline_misses = c.deadline_misses;
@@ -342,6 +344,17 @@ StatusReport Pipeline::makeReport(int64_t /*now_ns*/, double period_s) {
     if (s.rate_hz == 0.0 && ready()) problems += (problems.empty() ? "" : ", ") + ("no " + s.name + " data");
   if (c.imu_overflows > prev_.imu_overflows || c.wheel_overflows > prev_.wheel_overflows)
     problems += std::string(problems.empty() ? "" : ", ") + "input queue overflow";
+  // Input faults of the last period that the estimator rode out: said, without degrading the state.
+  std::string notes;
+  const auto note = [&notes](uint64_t n, const char* what) {
+    if (n > 0) notes += (notes.empty() ? "" : ", ") + std::to_string(n) + " " + what;
+  };
+  note(c.imu_lost - prev_.imu_lost, "IMU datagrams lost");
+  note(c.imu_rejected - prev_.imu_rejected, "IMU datagrams rejected");
+  note(c.imu_clock_jumps - prev_.imu_clock_jumps, "IMU clock jump(s) absorbed");
+  note(c.wheel_lost - prev_.wheel_lost, "wheel frames lost");
+  note(c.wheel_rejected - prev_.wheel_rejected, "wheel frames rejected");
+  note(c.lidar_rejected - prev_.lidar_rejected, "LiDAR packets rejected");
   if (c.late_inputs > prev_.late_inputs)
     problems += std::string(problems.empty() ? "" : ", ") + std::to_string(c.late_inputs - prev_.late_inputs) +
                 " sweeps without IMU/wheel coverage";
@@ -349,6 +362,7 @@ StatusReport Pipeline::makeReport(int64_t /*now_ns*/, double period_s) {
     if (r.state == EstimatorState::kTracking) r.state = EstimatorState::kDegraded;
     r.message = r.message.empty() ? problems : r.message + "; " + problems;
   }
+  if (!notes.empty()) r.message = r.message.empty() ? notes : r.message + "; " + notes;
   prev_ = c;
   return r;
 }

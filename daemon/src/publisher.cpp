@@ -94,8 +94,15 @@ bool Publisher::publishStatus(const StatusReport& r) {
   const size_t n = std::min(r.sensors.size(), kMaxSensors);
   for (size_t i = 0; i < n; ++i) {
     const SensorReport& s = r.sensors[i];
-    sensors[i] = {
-        const_cast<char*>(s.name.c_str()), s.rate_hz, s.received, s.dropped, s.queue_depth, s.queue_capacity};
+    sensors[i] = {const_cast<char*>(s.name.c_str()),
+                  s.rate_hz,
+                  s.received,
+                  s.dropped,
+                  s.queue_depth,
+                  s.queue_capacity,
+                  s.rejected,
+                  s.lost,
+                  s.clock_jumps};
   }
   const std::string mode(modeName(r.mode));
   liwo_msg_Status msg{};

@@ -290,13 +290,14 @@ void ImuReceiver::Impl::poll(SampleInlet<ImuSample>& inlet) {
       continue;
     }
     if (ss.lost > lost_seen) {
+      inlet.lost(ss.lost - lost_seen);
       lost_seen = ss.lost;
       if (log_lost()) spdlog::warn("imu: {} datagrams lost so far (sequence gaps {})", ss.lost, ss.gaps);
     }
     const int64_t rx_real_ns = d.kernel_t_ns != 0 ? d.kernel_t_ns : now.real_ns;
     s->t_ns = clock.observe(s->t_ns, rx_real_ns, now.monoOf(rx_real_ns));
     if (const uint64_t j = clock.jumps(); j != jumps_seen) {
-      jumps_seen = j;
+      for (; jumps_seen < j; ++jumps_seen) inlet.clockJump();
       spdlog::warn(
           "imu: sensor clock jumped; its stamps are corrected by {:.6f} s to keep the estimator clock "
           "continuous ({} jumps so far)",
@@ -406,6 +407,7 @@ struct WheelReceiver::Impl {
   int64_t reconnects_seen = 0;
   RateLimit log_rejected, log_no_clock, log_error_frame, log_read_error, log_error, log_gaps;
   int64_t counter_gaps_seen = 0;
+  int64_t lost_frames_seen = 0;
 };
 
 void WheelReceiver::Impl::frame(SampleInlet<WheelSample>& inlet) {
@@ -420,6 +422,10 @@ void WheelReceiver::Impl::frame(SampleInlet<WheelSample>& inlet) {
           "can: wheel frame rejected (checksum {}, counter repeats {}, short {}, time backwards {}, "
           "absurd {})",
           ds.checksum_errors, ds.counter_repeats, ds.short_frames, ds.time_backwards, ds.absurd_jumps);
+  }
+  if (ds.lost_frames > lost_frames_seen) {
+    inlet.lost(static_cast<uint64_t>(ds.lost_frames - lost_frames_seen));
+    lost_frames_seen = ds.lost_frames;
   }
   if (ds.counter_gaps > counter_gaps_seen) {
     counter_gaps_seen = ds.counter_gaps;

@@ -23,7 +23,10 @@ std::string_view estimatorStateName(EstimatorState s) {
 
 std::string statusLine(const StatusReport& r) {
   std::string line = fmt::format("{} ({})", estimatorStateName(r.state), modeName(r.mode));
-  for (const auto& s : r.sensors) line += fmt::format(" {} {:.1f} Hz", s.name, s.rate_hz);
+  for (const auto& s : r.sensors) {
+    line += fmt::format(" {} {:.1f} Hz", s.name, s.rate_hz);
+    if (s.lost > 0) line += fmt::format(" (lost {})", s.lost);
+  }
   line += fmt::format(", latency p50 {:.1f} p99 {:.1f} ms, drops {}, misses {}", r.latency_p50_ms,
                       r.latency_p99_ms, r.sweeps_dropped, r.deadline_misses);
   if (r.late_inputs > 0) line += fmt::format(", late inputs {}", r.late_inputs);

@@ -142,7 +142,11 @@ std::optional<WheelSample> WheelDecoder::push(const CanFrame& f) {
       ++stats_.counter_repeats;  // a re-sent stale frame: for pulses it would read as standstill
       return std::nullopt;
     }
-    if (have_msg_counter_ && c != ((prev_msg_counter_ + 1) & mask)) ++stats_.counter_gaps;
+    if (have_msg_counter_ && c != ((prev_msg_counter_ + 1) & mask)) {
+      ++stats_.counter_gaps;
+      // Frames skipped, modulo the counter's range (a gap of a whole range or more cannot be seen).
+      stats_.lost_frames += static_cast<int64_t>((c - prev_msg_counter_ - 1) & mask);
+    }
     have_msg_counter_ = true;
     prev_msg_counter_ = c;
   }

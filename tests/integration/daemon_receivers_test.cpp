@@ -135,7 +135,8 @@ struct Rig {
         channel(8, 8, 200000, counters.sweeps_dropped),
         imu_q(1 << 16),
         lidar_inlet(channel, counters),
-        imu_inlet(imu_q, counters.imu_received, counters.imu_overflows, counters.imu_rejected, "IMU"),
+        imu_inlet(imu_q, counters.imu_received, counters.imu_overflows, counters.imu_rejected, "IMU",
+                  &counters.imu_lost, &counters.imu_clock_jumps),
         lidar(cfg, clock),
         imu(cfg, clock) {}
 
@@ -365,6 +366,58 @@ TEST(DaemonReceivers, MalformedAndForeignDatagramsAreCountedNotPassedOn) {
   ASSERT_EQ(imu.size(), 2u);
   EXPECT_EQ(imu[0].t_ns, decodeImuDatagram(imu_datagrams[0])->t_ns + m.imu.time_offset_ns);
   EXPECT_EQ(imu[1].t_ns, decodeImuDatagram(imu_datagrams[1])->t_ns + m.imu.time_offset_ns);
+}
+
+// The IMU as a live sensor: 200 Hz datagrams stamped on the sender's clock. A sequence gap is counted as lost;
+// a +1 h step of the IMU's clock (then one of -1 h) is absorbed: the samples passed on keep the estimator clock
+// continuous, and each step is counted.
+TEST(DaemonReceivers, ImuLossAndClockJumpsAreCountedAndTheClockStaysContinuous) {
+  RecordingReader reader(recording());
+  Rig rig(rxConfig(reader.manifest(), 1));
+  rig.start();
+  UdpSender to_imu("127.0.0.1", rig.cfg.imu.port);
+  constexpr int64_t kHour = 3'600'000'000'000;
+  constexpr int64_t kPeriod = 5'000'000;
+  const int64_t t0 = 1'000'000'000'000;
+  int64_t clock_step = 0;
+  uint32_t seq = 0;
+  std::vector<int64_t> sent;  // true sample times (without the clock's steps)
+  for (int i = 0; i < 120; ++i) {
+    if (i == 40) clock_step = kHour;
+    if (i == 80) clock_step = 0;  // and back: a -1 h step
+    if (i == 20) seq += 3;        // three datagrams lost on the way
+    ImuSample s;
+    s.t_ns = t0 + i * kPeriod;
+    s.acc_mps2 = {0.0, 0.0, 9.81};
+    ImuSample stamped = s;
+    stamped.t_ns += clock_step;
+    ASSERT_TRUE(to_imu.send(encodeImuDatagram(toImuDatagram(stamped, seq++))));
+    sent.push_back(s.t_ns);
+    std::this_thread::sleep_for(std::chrono::nanoseconds(kPeriod));
+  }
+  // A -1 h step looks like time going backwards to the datagram stream, which drops datagrams until the
+  // ImuStream::kResyncAfter-th in a row, on which it resynchronises; every other one is passed on.
+  const uint64_t dropped = ImuStream::kResyncAfter - 1;
+  const uint64_t want = sent.size() - dropped;
+  const bool all = waitFor([&] { return rig.counters.imu_received.load() == want; });
+  EXPECT_TRUE(all) << "received " << rig.counters.imu_received.load() << " of " << want << ", rejected "
+                   << rig.counters.imu_rejected.load() << ", lost " << rig.counters.imu_lost.load() << ", jumps "
+                   << rig.counters.imu_clock_jumps.load();
+  rig.stop();
+  EXPECT_EQ(rig.counters.imu_lost.load(), 3u);
+  EXPECT_EQ(rig.counters.imu_clock_jumps.load(), 2u);
+  EXPECT_EQ(rig.counters.imu_rejected.load(), dropped);
+  const std::vector<ImuSample> imu = rig.drainImu();
+  ASSERT_EQ(imu.size(), want);
+  // Continuous: every step is one period within the sleep's jitter (the corrections are taken from host receive
+  // times), except across the dropped datagrams; nowhere near an hour.
+  for (size_t k = 1; k < imu.size(); ++k) {
+    const int64_t step = imu[k].t_ns - imu[k - 1].t_ns;
+    ASSERT_GT(step, 0) << k;
+    ASSERT_LT(step, 200'000'000) << k;
+  }
+  const int64_t span = imu.back().t_ns - imu.front().t_ns;
+  EXPECT_NEAR(static_cast<double>(span), static_cast<double>(sent.back() - sent.front()), 200e6);
 }
 
 TEST(DaemonReceivers, StopsPromptlyWhenIdle) {

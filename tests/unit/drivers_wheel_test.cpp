@@ -117,6 +117,7 @@ TEST(WheelDecoder, RejectsAndCountsImplausibleFrames) {
   ASSERT_TRUE(s);
   EXPECT_NEAR(s->left_mps, 10, 1.1);
   EXPECT_EQ(dec.stats().counter_gaps, 1);  // one gap: the two rejected frames used up counter values
+  EXPECT_EQ(dec.stats().lost_frames, 2);   // ... two of them
 
   // A counter reset by the ECU: a huge apparent jump, rejected; decoding resumes from there.
   sim.ticks_l += 30000;

@@ -76,9 +76,13 @@ void show(TopicKind kind, const void* sample, std::FILE* tum) {
         stateName(m.state), m.mode, static_cast<unsigned long long>(m.sweeps_processed),
         static_cast<unsigned long long>(m.sweeps_dropped), static_cast<unsigned long long>(m.deadline_misses),
         m.latency_p50_ms, m.latency_p95_ms, m.latency_p99_ms, m.latency_max_ms);
-    for (uint32_t i = 0; i < m.sensors._length; ++i)
-      std::printf(" | %s %.1f Hz q %u/%u", m.sensors._buffer[i].name, m.sensors._buffer[i].rate_hz,
-                  m.sensors._buffer[i].queue_depth, m.sensors._buffer[i].queue_capacity);
+    for (uint32_t i = 0; i < m.sensors._length; ++i) {
+      const auto& s = m.sensors._buffer[i];
+      std::printf(" | %s %.1f Hz q %u/%u", s.name, s.rate_hz, s.queue_depth, s.queue_capacity);
+      if (s.rejected + s.lost + s.clock_jumps > 0)
+        std::printf(" rejected %llu lost %llu clock jumps %llu", static_cast<unsigned long long>(s.rejected),
+                    static_cast<unsigned long long>(s.lost), static_cast<unsigned long long>(s.clock_jumps));
+    }
     std::printf(" | rejected %llu late %llu poses %llu degeneracy %.1f",
                 static_cast<unsigned long long>(m.sweeps_rejected), static_cast<unsigned long long>(m.late_inputs),
                 static_cast<unsigned long long>(m.poses_published), m.degeneracy_min_eigenvalue);

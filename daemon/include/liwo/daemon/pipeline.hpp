@@ -45,16 +45,32 @@ template <class T>
 class SampleInlet {
  public:
   SampleInlet(SampleQueue<T>& q, std::atomic<uint64_t>& received, std::atomic<uint64_t>& overflows,
-              std::atomic<uint64_t>& rejected, const char* name)
-      : q_(q), received_(received), overflows_(overflows), rejected_(rejected), name_(name) {}
+              std::atomic<uint64_t>& rejected, const char* name, std::atomic<uint64_t>* lost = nullptr,
+              std::atomic<uint64_t>* clock_jumps = nullptr)
+      : q_(q),
+        received_(received),
+        overflows_(overflows),
+        rejected_(rejected),
+        lost_(lost),
+        clock_jumps_(clock_jumps),
+        name_(name) {}
   bool push(const T& sample);
   void rejected() { Counters::bump(rejected_); }
+  // Messages the sensor sent that never arrived (sequence or counter gaps), and steps of the sensor's clock.
+  void lost(uint64_t n) {
+    if (lost_ != nullptr) Counters::bump(*lost_, n);
+  }
+  void clockJump() {
+    if (clock_jumps_ != nullptr) Counters::bump(*clock_jumps_);
+  }
 
  private:
   SampleQueue<T>& q_;
   std::atomic<uint64_t>& received_;
   std::atomic<uint64_t>& overflows_;
   std::atomic<uint64_t>& rejected_;
+  std::atomic<uint64_t>* lost_;
+  std::atomic<uint64_t>* clock_jumps_;
   const char* name_;
 };
 

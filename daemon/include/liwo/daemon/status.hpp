@@ -19,6 +19,9 @@ struct SensorReport {
   uint64_t dropped = 0;
   uint32_t queue_depth = 0;
   uint32_t queue_capacity = 0;
+  uint64_t rejected = 0;     // refused by the driver: malformed, bad CRC/checksum, duplicate, reordered, NaN
+  uint64_t lost = 0;         // sent but never received (sequence / message counter gaps)
+  uint64_t clock_jumps = 0;  // steps of the sensor's clock, absorbed
 };
 
 // What became of one sweep (the latency CSV's outcome column).

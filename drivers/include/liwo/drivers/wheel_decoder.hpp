@@ -52,6 +52,7 @@ struct WheelDecoderStats {
   int64_t absurd_jumps = 0;     // speed above max_speed_mps: rejected (pulse counters restart)
   int64_t gaps_restarted = 0;   // pulse counters: time gap above max_gap_ns, restarted without a sample
   int64_t counter_gaps = 0;     // message counter skipped values (lost frames)
+  int64_t lost_frames = 0;      // frames those gaps skipped (modulo the counter's range)
   int64_t counter_repeats = 0;  // message counter repeated: frame dropped
   int64_t checksums_seen = 0;   // frames that carried the checksum signal
   int64_t checksum_errors = 0;  // frames whose checksum did not match: dropped
