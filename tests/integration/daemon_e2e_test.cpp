@@ -1,4 +1,4 @@
-// liwod end to end on this host (issue #6's integration test, issue #7's host half): a 20 s simulated drive,
+// liwod end to end on this host (issue #6's integration test, issue #7's host half): a 60 s simulated drive,
 // `liwo-replay --print-config` edited to mode lio, liwod as its own process, `liwo-replay --only lidar,imu` at 1x
 // over loopback UDP, odometry taken over DDS in this process. Checks: an odometry message for every sweep after
 // a few counted initialisation rejections, the same sweeps in liwod's latency CSV and status report, ATE against
@@ -21,7 +21,7 @@ using namespace liwo::e2e;
 constexpr double kAteBoundM = 0.05;
 // The estimator's initialisation (gravity alignment, first map) refuses the first sweeps; liwo-run refuses 9.
 constexpr size_t kMaxInitialRejections = 15;
-constexpr double kDurationS = 20.0;
+constexpr double kDurationS = 60.0;  // issue #7: at least 60 s at 1x
 
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 constexpr bool kSanitized = true;
@@ -72,7 +72,7 @@ TEST_F(DaemonE2eTest, LioOverLoopbackPublishesEverySweepAccurately) {
       << logs;
   EXPECT_LT(r.stop_s, 1.0) << "SIGTERM -> exit took " << r.stop_s << " s";
 
-  // Every sweep of the drive is in the CSV: 10 Hz for 20 s, the last partial one may be missing.
+  // Every sweep of the drive is in the CSV: 10 Hz for the whole drive, the last partial one may be missing.
   ASSERT_GE(r.rows.size(), static_cast<size_t>(kDurationS * 10) / 2) << "most sweeps never reached the estimator\n"
                                                                      << logs;
   EXPECT_LE(r.rows.size(), static_cast<size_t>(kDurationS * 10) + 1);
