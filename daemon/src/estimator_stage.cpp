@@ -58,8 +58,22 @@ void EstimatorStage::propagate(const ImuSample& s) {
   const Eigen::Vector3d g = est_->config().inertial.gravity_w;  // the static initialisation's gravity
   const Eigen::Vector3d w = s.gyro_radps - hr_.bg;
   const Eigen::Vector3d a_w = hr_.q * (s.acc_mps2 - hr_.ba) + g;
-  hr_.p += hr_.v * dt + 0.5 * a_w * dt * dt;
-  hr_.v += a_w * dt;
+  const bool wheel_aided = cfg_.mode == Mode::kLiwo && last_wheel_ && !wheel_slipping_ &&
+                           s.t_ns - hr_end_t_ns_ > kWheelAidAfterNs &&
+                           std::llabs(s.t_ns - last_wheel_->t_ns) < kWheelMaxAgeNs;
+  if (wheel_aided) {
+    // No sweep for a while (a LiDAR gap): the wheels' speed along the vehicle's axis, not the integrated
+    // accelerometer, moves the pose. IMU velocity = R_iw v_wheel - w x t_iw (the wheel frame's lever arm).
+    const Eigen::Isometry3d& T_iw = cfg_.estimator.extrinsics.T_imu_wheel;
+    const Eigen::Vector3d v_b =
+        T_iw.linear() * Eigen::Vector3d(last_wheel_->speedMps(), 0.0, 0.0) - w.cross(T_iw.translation());
+    const Eigen::Quaterniond q_mid = (hr_.q * so3::expQ(0.5 * w * dt)).normalized();
+    hr_.v = q_mid * v_b;
+    hr_.p += hr_.v * dt;
+  } else {
+    hr_.p += hr_.v * dt + 0.5 * a_w * dt * dt;
+    hr_.v += a_w * dt;
+  }
   hr_.q = (hr_.q * so3::expQ(w * dt)).normalized();
   hr_.t_ns = s.t_ns;
   hr_gyro_ = s.gyro_radps;
@@ -77,12 +91,14 @@ NavState EstimatorStage::toOutputFrame(const NavState& x) const {
   return y;
 }
 
-bool EstimatorStage::restartOnClockJump(ClockTrack& track, int64_t t_ns, int64_t host_ns, const char* what) {
+bool EstimatorStage::restartOnClockJump(ClockTrack& track, int64_t t_ns, int64_t host_ns, const char* what,
+                                        bool forward_too) {
   // Sensor time that lags the host (samples queued while the estimator was busy, all handed over at once) is not
-  // a jump, nor a pause (a LiDAR gap: sensor and host time pass alike), nor a replay at a few times real time.
+  // a jump, nor a pause (sensor and host time pass alike), nor a replay at a few times real time.
   const int64_t step_ns = t_ns - track.t_ns;
   const int64_t host_step_ns = host_ns - track.host_ns;
-  const bool jumped = track.seen && (step_ns < -kClockJumpNs || step_ns > 2 * host_step_ns + kClockJumpNs);
+  const bool jumped =
+      track.seen && (step_ns < -kClockJumpNs || (forward_too && step_ns > 2 * host_step_ns + kClockJumpNs));
   track = {true, t_ns, host_ns};
   if (!jumped) return false;
   // The pose to continue from: the newest high-rate state, or (LiDAR only) the last sweep end.
@@ -98,6 +114,7 @@ bool EstimatorStage::restartOnClockJump(ClockTrack& track, int64_t t_ns, int64_t
   ++clock_resets_;
   have_end_ = false;
   last_end_.reset();
+  last_wheel_.reset();
   since_end_.clear();
   last_pose_t_ns_ = INT64_MIN;
   consecutive_rejections_ = 0;
@@ -193,8 +210,10 @@ void EstimatorStage::processSweep(const Sweep& sweep, EstimatorOutput& out) {
       std::find_if(since_end_.begin(), since_end_.end(), [&](const ImuSample& s) { return s.t_ns > end.t_ns; });
   since_end_.erase(since_end_.begin(), first_after);
   hr_ = end;
+  hr_end_t_ns_ = end.t_ns;
   hr_gyro_ = gyro;
   have_end_ = true;
+  wheel_slipping_ = r.report.wheel_slip;
   for (const ImuSample& s : since_end_) propagate(s);
   if (poses_.size() < poses_.capacity() && hr_.t_ns > last_pose_t_ns_) {
     poses_.push_back(poseOut());
@@ -207,12 +226,18 @@ EstimatorOutput EstimatorStage::operator()(const EstimatorInput& in) {
   EstimatorOutput out;
   const int64_t host_ns = monotonicClockNs();
   for (const ImuSample& s : in.imu) {
-    restartOnClockJump(imu_clock_, s.t_ns, host_ns, "IMU");
+    restartOnClockJump(imu_clock_, s.t_ns, host_ns, "IMU", true);
     addImu(s);
   }
-  for (const WheelSample& w : in.wheel) est_->addWheel(w);
+  for (const WheelSample& w : in.wheel) {
+    est_->addWheel(w);
+    if (std::isfinite(w.left_mps) && std::isfinite(w.right_mps) && (!last_wheel_ || w.t_ns > last_wheel_->t_ns))
+      last_wheel_ = w;
+  }
   if (in.sweep != nullptr) {
-    restartOnClockJump(sweep_clock_, in.sweep->t_end_ns, host_ns, "LiDAR");
+    // Sweeps: backwards only. A forward step is a LiDAR gap to the core (motion prior reset, IMU preintegrated
+    // across), and a sweep stream fed faster than real time (a replay, a test) makes gaps look like jumps.
+    restartOnClockJump(sweep_clock_, in.sweep->t_end_ns, host_ns, "LiDAR", false);
     processSweep(*in.sweep, out);
   }
   out.poses = poses_;

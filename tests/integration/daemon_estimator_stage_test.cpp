@@ -243,4 +243,124 @@ TEST_F(DaemonEstimatorStageTest, ClockJumpRestartsTheEstimatorAndContinuesTheTra
   }
 }
 
+// LiDAR silent for 5 s (issue #8) while driving: the stage keeps the IMU-rate pose going (dead reckoning), and the
+// first sweep after the gap re-locks. With the wheels (liwo) the dead reckoning holds far better than IMU only
+// (lio); in neither mode may the re-lock jump by more than the error accumulated over the gap.
+struct GapRun {
+  size_t odometry = 0, poses_in_gap = 0;
+  double gap_end_error_m = 0.0;  // high-rate pose vs ground truth just before the first sweep after the gap
+  double relock_error_m = 0.0;   // first odometry after the gap vs ground truth
+  double relock_jump_m = 0.0;    // first odometry after the gap vs the high-rate pose just before it
+  double ate_m = 0.0;
+};
+
+GapRun runWithLidarGap(const fs::path& dir, Mode mode, int64_t gap_begin_ns, int64_t gap_ns) {
+  RecordingReader rec(dir);
+  daemon::Config cfg;
+  cfg.mode = mode;
+  cfg.estimator.mode = mode;
+  cfg.estimator.extrinsics = recordingExtrinsics(rec.manifest());
+  cfg.extrinsics = cfg.estimator.extrinsics;
+  EstimatorStage stage(cfg);
+  const auto& imu = rec.imu();
+  const auto& wheel = rec.wheel();
+  const eval::Trajectory gt = eval::readTum(dir / "ground_truth.tum");
+  // Ground-truth position at t (nearest pose; the ground truth is at the IMU rate).
+  const auto gt_at = [&](int64_t t_ns) {
+    const double t = 1e-9 * static_cast<double>(t_ns);
+    const auto it =
+        std::lower_bound(gt.begin(), gt.end(), t, [](const eval::StampedPose& p, double v) { return p.t_s < v; });
+    return it == gt.end() ? gt.back().p : it->p;
+  };
+  GapRun run;
+  eval::Trajectory odom;
+  std::vector<OdometryOut> odom_out;
+  size_t next_imu = 0, next_wheel = 0;
+  bool in_gap_seen = false, relocked = false;
+  OdometryOut last_pose;
+  const int64_t t0 = imu.front().t_ns;
+  // The alignment of the estimator's world frame to the ground truth's, fitted on the odometry before the gap.
+  eval::AteResult before;
+  bool aligned = false;
+  const auto inGt = [&before](const Eigen::Vector3d& p) -> Eigen::Vector3d {
+    return before.alignment.scale * before.alignment.R * p + before.alignment.t;
+  };
+  Sweep sweep;
+  while (rec.nextSweep(sweep)) {
+    const bool in_gap = sweep.t_end_ns - t0 >= gap_begin_ns && sweep.t_end_ns - t0 < gap_begin_ns + gap_ns;
+    std::vector<WheelSample> wheels;
+    while (next_wheel < wheel.size() && wheel[next_wheel].t_ns <= sweep.t_end_ns)
+      wheels.push_back(wheel[next_wheel++]);
+    while (next_imu < imu.size() && imu[next_imu].t_ns < sweep.t_end_ns) {
+      const EstimatorOutput out = stage({nullptr, {&imu[next_imu], 1}, {}});
+      if (!out.poses.empty()) last_pose = out.poses.back();
+      if (in_gap) run.poses_in_gap += out.poses.size();
+      ++next_imu;
+    }
+    const std::span<const ImuSample> covering =
+        next_imu < imu.size() ? std::span<const ImuSample>(&imu[next_imu++], 1) : std::span<const ImuSample>();
+    if (in_gap) {  // the sweep never arrives; its IMU and wheel samples do
+      const EstimatorOutput out = stage({nullptr, covering, wheels});
+      if (!out.poses.empty()) last_pose = out.poses.back();
+      run.poses_in_gap += out.poses.size();
+      in_gap_seen = true;
+      continue;
+    }
+    if (in_gap_seen && !aligned) {
+      aligned = true;
+      // Fit the alignment on everything before the gap once, then judge the gap's end with it.
+      const eval::Association pairs = eval::associate(gt, odom, 0.02);
+      before = eval::computeAte(pairs.gt, pairs.est, eval::AlignMode::kSE3);
+    }
+    const EstimatorOutput out = stage({&sweep, covering, wheels});
+    if (!out.odometry) continue;
+    ++run.odometry;
+    odom.push_back(stamped(*out.odometry));
+    if (in_gap_seen && !relocked) {
+      relocked = true;
+      const Eigen::Vector3d dr = inGt(last_pose.p);
+      const Eigen::Vector3d fix = inGt(out.odometry->p);
+      run.gap_end_error_m = (dr - gt_at(last_pose.t_ns)).norm();
+      run.relock_error_m = (fix - gt_at(out.odometry->t_ns)).norm();
+      run.relock_jump_m = (fix - dr).norm();
+    }
+  }
+  const eval::Association pairs = eval::associate(gt, odom, 0.02);
+  run.ate_m = eval::computeAte(pairs.gt, pairs.est, eval::AlignMode::kSE3).trans_m.rmse;
+  return run;
+}
+
+TEST(DaemonEstimatorStageGap, LidarGapIsBridgedByDeadReckoning) {
+  const fs::path dir = fs::temp_directory_path() / ("liwo_stage_gap_test_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  sim::SimOptions opt;
+  opt.seed = 1;
+  opt.duration_s = 30.0;
+  opt.out_dir = dir;
+  opt.dbc_path = test::sourceDir() / "config/dbc/liwo_wheel.dbc";
+  opt.generator = "estimator stage gap test";
+  sim::runSimulation(sim::loadScene("urban_loop"), opt);
+  GapRun r[2];
+  const Mode modes[2] = {Mode::kLio, Mode::kLiwo};
+  for (int k = 0; k < 2; ++k) {
+    SCOPED_TRACE(std::string(modeName(modes[k])));
+    // 5 s from t = 12 s: the vehicle drives at about 8 m/s through it.
+    r[k] = runWithLidarGap(dir, modes[k], 12'000'000'000, 5'000'000'000);
+    EXPECT_GT(r[k].poses_in_gap, 900u) << "the IMU-rate pose kept going through the gap (200 Hz x 5 s)";
+    EXPECT_GT(r[k].odometry, 230u);
+    // The re-lock lands near the truth, and it does not jump further than dead reckoning had drifted (plus the
+    // one-sweep motion and the odometry's own error).
+    EXPECT_LT(r[k].relock_error_m, 0.5);
+    EXPECT_LT(r[k].relock_jump_m, r[k].gap_end_error_m + 1.0);
+    std::printf(
+        "%s: LiDAR gap 5 s: dead-reckoning error at its end %.3f m, re-lock error %.3f m, jump %.3f m, "
+        "ATE %.3f m, %zu poses in the gap\n",
+        std::string(modeName(modes[k])).c_str(), r[k].gap_end_error_m, r[k].relock_error_m, r[k].relock_jump_m,
+        r[k].ate_m, r[k].poses_in_gap);
+  }
+  // The wheels hold the dead reckoning (measured: 0.62 m after 5 s / 40 m with wheels, 1.78 m IMU only).
+  EXPECT_LT(r[1].gap_end_error_m, 0.6 * r[0].gap_end_error_m);
+  fs::remove_all(dir);
+}
+
 }  // namespace

@@ -18,11 +18,16 @@ class EstimatorStage {
  public:
   // After this many consecutive refused sweeps (solver failures, bad input) while tracking the state is "lost".
   static constexpr int kLostAfterRejections = 5;
-  // A step of the estimator clock (IMU samples or sweep ends) that the host's monotonic clock does not explain
-  // (backwards by more than this, or ahead by more than this plus twice the host's elapsed time) is a clock jump,
-  // not a pause. The receivers absorb jumps of the IMU's clock (SensorClock); this catches what gets past them
-  // (e.g. a host clock step in lidar mode): the estimator restarts on the new time base.
+  // A step of the estimator clock that the host's monotonic clock does not explain is a clock jump, not a pause:
+  // IMU samples backwards by more than this, or ahead by more than this plus twice the host's elapsed time
+  // (integrating across would give a wild pose); sweep ends backwards by more than this. The receivers absorb
+  // jumps of the IMU's clock (SensorClock); this catches what gets past them (e.g. a host clock step in lidar
+  // mode): the estimator restarts on the new time base.
   static constexpr int64_t kClockJumpNs = 1'000'000'000;
+  // liwo mode: the IMU-rate pose moves with the wheel speed once the last sweep end is this old (a LiDAR gap),
+  // using the newest wheel sample if it is at most kWheelMaxAgeNs from the IMU sample's time.
+  static constexpr int64_t kWheelAidAfterNs = 300'000'000;
+  static constexpr int64_t kWheelMaxAgeNs = 200'000'000;
 
   explicit EstimatorStage(const Config& cfg);
   EstimatorStage(const EstimatorStage&) = delete;
@@ -47,7 +52,7 @@ class EstimatorStage {
   };
   // True when `t_ns` (the next time of one stream) shows a clock jump; then the estimator and the high-rate state
   // start over, and the output frame is carried over (see frame_q_).
-  bool restartOnClockJump(ClockTrack& track, int64_t t_ns, int64_t host_ns, const char* what);
+  bool restartOnClockJump(ClockTrack& track, int64_t t_ns, int64_t host_ns, const char* what, bool forward_too);
   // An estimator-frame state in the output frame.
   NavState toOutputFrame(const NavState& x) const;
 
@@ -62,6 +67,9 @@ class EstimatorStage {
   std::vector<ImuSample> since_end_;  // IMU samples newer than the last end state (re-propagation after a sweep)
   std::vector<OdometryOut> poses_;    // this call's high-rate poses
   int64_t last_pose_t_ns_ = INT64_MIN;
+  int64_t hr_end_t_ns_ = 0;                // the end state the high-rate pose started from
+  std::optional<WheelSample> last_wheel_;  // newest finite wheel sample
+  bool wheel_slipping_ = false;            // the last sweep's slip verdict: then the wheels are not used
   ClockTrack imu_clock_, sweep_clock_;
   uint64_t clock_resets_ = 0;
   // Output frame <- estimator frame: identity until a restart; then chosen at the fresh estimator's first end
