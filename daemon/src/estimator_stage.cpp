@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <climits>
 #include <cmath>
+#include <cstdio>
+#include <liwo/core/preintegration.hpp>
 #include <liwo/core/so3.hpp>
 #include <liwo/daemon/estimator_stage.hpp>
 
@@ -49,6 +51,7 @@ EstimatorStage::EstimatorStage(const Config& cfg)
       est_(std::make_unique<Estimator>(cfg.estimator, monotonicClockNs)),
       inertial_(cfg.mode != Mode::kLidar) {
   since_end_.reserve(kMaxBufferedImu);
+  wheel_since_end_.reserve(kMaxBufferedImu / 4);
   poses_.reserve(kMaxPosesPerCall);
 }
 
@@ -114,6 +117,7 @@ bool EstimatorStage::restartOnClockJump(ClockTrack& track, int64_t t_ns, int64_t
   ++clock_resets_;
   have_end_ = false;
   last_end_.reset();
+  wheel_since_end_.clear();
   last_wheel_.reset();
   since_end_.clear();
   last_pose_t_ns_ = INT64_MIN;
@@ -200,6 +204,8 @@ void EstimatorStage::processSweep(const Sweep& sweep, EstimatorOutput& out) {
   }
   odom.twist_cov = toArray(tw);
   out.odometry = odom;
+  end_cov_ = r.covariance_end;
+  end_twist_cov_ = tw;
 
   if (!inertial_) {  // no IMU: the pose topic carries the sweep poses
     poses_.push_back(odom);
@@ -210,7 +216,14 @@ void EstimatorStage::processSweep(const Sweep& sweep, EstimatorOutput& out) {
       std::find_if(since_end_.begin(), since_end_.end(), [&](const ImuSample& s) { return s.t_ns > end.t_ns; });
   since_end_.erase(since_end_.begin(), first_after);
   hr_ = end;
+  hr_end_ = end;
   hr_end_t_ns_ = end.t_ns;
+  last_gap_odom_t_ns_ = end.t_ns;
+  // Keep the wheel samples from the last one at or before the end (the preintegration interpolates there).
+  const auto wheel_after = std::find_if(wheel_since_end_.begin(), wheel_since_end_.end(),
+                                        [&](const WheelSample& w) { return w.t_ns > end.t_ns; });
+  if (wheel_after - wheel_since_end_.begin() > 1)
+    wheel_since_end_.erase(wheel_since_end_.begin(), wheel_after - 1);
   hr_gyro_ = gyro;
   have_end_ = true;
   wheel_slipping_ = r.report.wheel_slip;
@@ -219,6 +232,70 @@ void EstimatorStage::processSweep(const Sweep& sweep, EstimatorOutput& out) {
     poses_.push_back(poseOut());
     last_pose_t_ns_ = hr_.t_ns;
   }
+}
+
+void EstimatorStage::gapOdometry(EstimatorOutput& out) {
+  if (!inertial_ || !have_end_) return;
+  const int64_t since_end_ns = hr_.t_ns - hr_end_t_ns_;
+  if (since_end_ns < kGapOdometryAfterNs) return;
+  // In a gap: degraded, and every call says so (the pipeline keeps the message of the newest call).
+  state_ = EstimatorState::kDegraded;
+  if (hr_.t_ns - last_gap_odom_t_ns_ < kGapOdometryPeriodNs) {
+    out.message = gap_note_;
+    return;
+  }
+  last_gap_odom_t_ns_ = hr_.t_ns;
+  if (since_end_ns > kGapOdometryMaxNs) {
+    gap_note_ = "no sweep for " + std::to_string(since_end_ns / 1'000'000'000) +
+                " s: odometry withheld (dead reckoning beyond " +
+                std::to_string(kGapOdometryMaxNs / 1'000'000'000) + " s), IMU-rate pose continues";
+    out.message = gap_note_;
+    return;
+  }
+  // Error growth since the end state, first order, cross terms between the end state and the new noise left out:
+  //   theta_t = gamma^T theta_end + d_gamma                        (right perturbations)
+  //   lio:   p_t = p_end + v_end dt + g dt^2/2 + R_end alpha  ->  dp = dp_end + dt dv_end - R_end [alpha]x dtheta
+  //                                                                    + R_end d_alpha
+  //   liwo:  p_t = p_end + R_end eta (+ lever arm)           ->  dp = dp_end - R_end [eta]x dtheta + R_end d_eta
+  // with the preintegration's covariance of (alpha, theta, eta) over [t_end, t] from the configured noise model.
+  PreintegrationConfig pc = est_->config().preintegration;
+  pc.compute_covariance = true;
+  const bool wheel = cfg_.mode == Mode::kLiwo && !wheel_slipping_;
+  const Preintegration pre(
+      since_end_, wheel ? std::span<const WheelSample>(wheel_since_end_) : std::span<const WheelSample>(),
+      hr_end_t_ns_, hr_.t_ns, hr_end_.ba, hr_end_.bg, cfg_.estimator.extrinsics.T_imu_wheel, pc);
+  if (!pre.stats().valid) return;
+  const PreintegratedDelta& d = pre.delta();
+  const bool use_eta = wheel && d.has_eta;
+  const Eigen::Matrix3d R = hr_end_.q.toRotationMatrix();
+  const Eigen::Matrix3d G = d.gamma.toRotationMatrix();
+  const Eigen::Matrix3d A = -R * so3::hat(Eigen::Vector3d(use_eta ? d.eta : d.alpha));
+  const Eigen::Matrix3d P_end = end_cov_.topLeftCorner<3, 3>(), T_end = end_cov_.bottomRightCorner<3, 3>();
+  const double dt = static_cast<double>(since_end_ns) * 1e-9;
+  const int k = use_eta ? pre::kEta : pre::kAlpha;
+  Eigen::Matrix3d P = P_end + A * T_end * A.transpose() + R * d.covariance.block<3, 3>(k, k) * R.transpose();
+  if (!use_eta) P += dt * dt * end_twist_cov_.topLeftCorner<3, 3>();
+  // The end state's biases are estimates too (their uncertainty is not in the 6x6 end covariance): first order
+  // through the bias Jacobians, with kBiasSigma*.
+  const double s2a = kBiasSigmaAccMps2 * kBiasSigmaAccMps2, s2g = kBiasSigmaGyroRadps * kBiasSigmaGyroRadps;
+  const Eigen::Matrix3d Jp_bg = R * (use_eta ? d.J_eta_bg : d.J_alpha_bg);
+  P += s2g * Jp_bg * Jp_bg.transpose();
+  if (!use_eta) P += s2a * R * d.J_alpha_ba * d.J_alpha_ba.transpose() * R.transpose();
+  const Eigen::Matrix3d T = G.transpose() * T_end * G + d.covariance.block<3, 3>(pre::kTheta, pre::kTheta) +
+                            s2g * d.J_gamma_bg * d.J_gamma_bg.transpose();
+  Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Zero();
+  const Eigen::Matrix3d F = frame_q_.toRotationMatrix();  // into the output frame (theta is body-side)
+  cov.topLeftCorner<3, 3>() = F * P * F.transpose();
+  cov.bottomRightCorner<3, 3>() = T;
+  OdometryOut odom = poseOut();
+  odom.pose_cov = toArray(cov);
+  odom.twist_cov = toArray(end_twist_cov_);
+  out.odometry = odom;
+  char note[160];
+  std::snprintf(note, sizeof note, "no sweep for %.1f s: dead reckoning (%s), position sigma %.2f m", dt,
+                use_eta ? "IMU + wheel" : "IMU only", std::sqrt(cov.topLeftCorner<3, 3>().trace()));
+  gap_note_ = note;
+  out.message = gap_note_;
 }
 
 EstimatorOutput EstimatorStage::operator()(const EstimatorInput& in) {
@@ -231,9 +308,16 @@ EstimatorOutput EstimatorStage::operator()(const EstimatorInput& in) {
   }
   for (const WheelSample& w : in.wheel) {
     est_->addWheel(w);
-    if (std::isfinite(w.left_mps) && std::isfinite(w.right_mps) && (!last_wheel_ || w.t_ns > last_wheel_->t_ns))
+    if (std::isfinite(w.left_mps) && std::isfinite(w.right_mps) && (!last_wheel_ || w.t_ns > last_wheel_->t_ns)) {
       last_wheel_ = w;
+      if (wheel_since_end_.size() == wheel_since_end_.capacity())
+        wheel_since_end_.erase(
+            wheel_since_end_.begin(),
+            wheel_since_end_.begin() + static_cast<std::ptrdiff_t>(wheel_since_end_.size() / 2));
+      wheel_since_end_.push_back(w);
+    }
   }
+  if (in.sweep == nullptr) gapOdometry(out);
   if (in.sweep != nullptr) {
     // Sweeps: backwards only. A forward step is a LiDAR gap to the core (motion prior reset, IMU preintegrated
     // across), and a sweep stream fed faster than real time (a replay, a test) makes gaps look like jumps.

@@ -248,9 +248,14 @@ TEST_F(DaemonEstimatorStageTest, ClockJumpRestartsTheEstimatorAndContinuesTheTra
 // (lio); in neither mode may the re-lock jump by more than the error accumulated over the gap.
 struct GapRun {
   size_t odometry = 0, poses_in_gap = 0;
-  double gap_end_error_m = 0.0;  // high-rate pose vs ground truth just before the first sweep after the gap
-  double relock_error_m = 0.0;   // first odometry after the gap vs ground truth
-  double relock_jump_m = 0.0;    // first odometry after the gap vs the high-rate pose just before it
+  size_t gap_odometry = 0;        // dead-reckoned odometry messages during the gap
+  bool gap_sigma_grows = true;    // their position sigma never shrank
+  bool gap_degraded = true;       // every call in the gap reported degraded with a note
+  double gap_last_sigma_m = 0.0;  // position sigma (sqrt of the trace) of the last one
+  double gap_last_error_m = 0.0;  // its error against the ground truth
+  double gap_end_error_m = 0.0;   // high-rate pose vs ground truth just before the first sweep after the gap
+  double relock_error_m = 0.0;    // first odometry after the gap vs ground truth
+  double relock_jump_m = 0.0;     // first odometry after the gap vs the high-rate pose just before it
   double ate_m = 0.0;
 };
 
@@ -274,6 +279,7 @@ GapRun runWithLidarGap(const fs::path& dir, Mode mode, int64_t gap_begin_ns, int
   };
   GapRun run;
   eval::Trajectory odom;
+  std::vector<OdometryOut> gap_odom;
   std::vector<OdometryOut> odom_out;
   size_t next_imu = 0, next_wheel = 0;
   bool in_gap_seen = false, relocked = false;
@@ -294,7 +300,17 @@ GapRun runWithLidarGap(const fs::path& dir, Mode mode, int64_t gap_begin_ns, int
     while (next_imu < imu.size() && imu[next_imu].t_ns < sweep.t_end_ns) {
       const EstimatorOutput out = stage({nullptr, {&imu[next_imu], 1}, {}});
       if (!out.poses.empty()) last_pose = out.poses.back();
-      if (in_gap) run.poses_in_gap += out.poses.size();
+      if (in_gap) {
+        run.poses_in_gap += out.poses.size();
+        // Past the first 0.2 s of the gap every call is degraded and says why.
+        if (imu[next_imu].t_ns - t0 > gap_begin_ns + 300'000'000 &&
+            (out.state != EstimatorState::kDegraded || out.message.find("dead reckoning") == std::string::npos))
+          run.gap_degraded = false;
+        if (out.odometry) gap_odom.push_back(*out.odometry);
+      } else if (out.odometry) {
+        // Only the samples between the gap and the first sweep after it may still carry dead reckoning.
+        if (!in_gap_seen || relocked) ADD_FAILURE() << "odometry from an IMU-only call outside the gap";
+      }
       ++next_imu;
     }
     const std::span<const ImuSample> covering =
@@ -302,6 +318,7 @@ GapRun runWithLidarGap(const fs::path& dir, Mode mode, int64_t gap_begin_ns, int
     if (in_gap) {  // the sweep never arrives; its IMU and wheel samples do
       const EstimatorOutput out = stage({nullptr, covering, wheels});
       if (!out.poses.empty()) last_pose = out.poses.back();
+      if (out.odometry) gap_odom.push_back(*out.odometry);
       run.poses_in_gap += out.poses.size();
       in_gap_seen = true;
       continue;
@@ -323,6 +340,17 @@ GapRun runWithLidarGap(const fs::path& dir, Mode mode, int64_t gap_begin_ns, int
       run.gap_end_error_m = (dr - gt_at(last_pose.t_ns)).norm();
       run.relock_error_m = (fix - gt_at(out.odometry->t_ns)).norm();
       run.relock_jump_m = (fix - dr).norm();
+      run.gap_odometry = gap_odom.size();
+      double prev_sigma = 0.0;
+      for (const OdometryOut& g : gap_odom) {
+        const double sigma = std::sqrt(g.pose_cov[0] + g.pose_cov[7] + g.pose_cov[14]);
+        if (sigma < prev_sigma) run.gap_sigma_grows = false;
+        prev_sigma = sigma;
+      }
+      if (!gap_odom.empty()) {
+        run.gap_last_sigma_m = prev_sigma;
+        run.gap_last_error_m = (inGt(gap_odom.back().p) - gt_at(gap_odom.back().t_ns)).norm();
+      }
     }
   }
   const eval::Association pairs = eval::associate(gt, odom, 0.02);
@@ -352,11 +380,17 @@ TEST(DaemonEstimatorStageGap, LidarGapIsBridgedByDeadReckoning) {
     // one-sweep motion and the odometry's own error).
     EXPECT_LT(r[k].relock_error_m, 0.5);
     EXPECT_LT(r[k].relock_jump_m, r[k].gap_end_error_m + 1.0);
+    // Odometry goes on at 10 Hz from dead reckoning, degraded, with a covariance that grows and covers the error.
+    EXPECT_GE(r[k].gap_odometry, 45u);
+    EXPECT_LE(r[k].gap_odometry, 50u);
+    EXPECT_TRUE(r[k].gap_sigma_grows);
+    EXPECT_TRUE(r[k].gap_degraded);
+    EXPECT_LT(r[k].gap_last_error_m, 3.0 * r[k].gap_last_sigma_m) << "the covariance is overconfident";
     std::printf(
         "%s: LiDAR gap 5 s: dead-reckoning error at its end %.3f m, re-lock error %.3f m, jump %.3f m, "
-        "ATE %.3f m, %zu poses in the gap\n",
+        "ATE %.3f m, %zu poses and %zu odometry in the gap, last: error %.3f m, sigma %.3f m\n",
         std::string(modeName(modes[k])).c_str(), r[k].gap_end_error_m, r[k].relock_error_m, r[k].relock_jump_m,
-        r[k].ate_m, r[k].poses_in_gap);
+        r[k].ate_m, r[k].poses_in_gap, r[k].gap_odometry, r[k].gap_last_error_m, r[k].gap_last_sigma_m);
   }
   // The wheels hold the dead reckoning (measured: 0.62 m after 5 s / 40 m with wheels, 1.78 m IMU only).
   EXPECT_LT(r[1].gap_end_error_m, 0.6 * r[0].gap_end_error_m);

@@ -28,6 +28,15 @@ class EstimatorStage {
   // using the newest wheel sample if it is at most kWheelMaxAgeNs from the IMU sample's time.
   static constexpr int64_t kWheelAidAfterNs = 300'000'000;
   static constexpr int64_t kWheelMaxAgeNs = 200'000'000;
+  // During a LiDAR gap (no sweep end for kGapOdometryAfterNs) the odometry topic carries the dead-reckoned pose
+  // every kGapOdometryPeriodNs, state degraded, its covariance grown by the preintegration's noise model; after
+  // kGapOdometryMaxNs without a sweep it stops (the IMU-rate pose topic goes on).
+  static constexpr int64_t kGapOdometryAfterNs = 200'000'000;
+  static constexpr int64_t kGapOdometryPeriodNs = 100'000'000;
+  static constexpr int64_t kGapOdometryMaxNs = 10'000'000'000;
+  // Uncertainty of the tracked biases (1 sigma) for that growth: a tracked MEMS IMU's residual bias error.
+  static constexpr double kBiasSigmaAccMps2 = 0.02;
+  static constexpr double kBiasSigmaGyroRadps = 1e-3;
 
   explicit EstimatorStage(const Config& cfg);
   EstimatorStage(const EstimatorStage&) = delete;
@@ -46,6 +55,8 @@ class EstimatorStage {
   // Moves the high-rate state to `s` (one IMU step) and appends a pose when it advanced.
   void propagate(const ImuSample& s);
   OdometryOut poseOut() const;
+  // The dead-reckoned odometry of a LiDAR gap, when one is due (IMU-only calls).
+  void gapOdometry(EstimatorOutput& out);
   struct ClockTrack {
     bool seen = false;
     int64_t t_ns = 0, host_ns = 0;
@@ -67,9 +78,15 @@ class EstimatorStage {
   std::vector<ImuSample> since_end_;  // IMU samples newer than the last end state (re-propagation after a sweep)
   std::vector<OdometryOut> poses_;    // this call's high-rate poses
   int64_t last_pose_t_ns_ = INT64_MIN;
-  int64_t hr_end_t_ns_ = 0;                // the end state the high-rate pose started from
-  std::optional<WheelSample> last_wheel_;  // newest finite wheel sample
-  bool wheel_slipping_ = false;            // the last sweep's slip verdict: then the wheels are not used
+  int64_t hr_end_t_ns_ = 0;  // the end state the high-rate pose started from
+  NavState hr_end_;          // ... that end state (estimator frame)
+  Eigen::Matrix<double, 6, 6> end_cov_ = Eigen::Matrix<double, 6, 6>::Identity();  // its [p, theta] covariance
+  Eigen::Matrix<double, 6, 6> end_twist_cov_ = Eigen::Matrix<double, 6, 6>::Identity();
+  int64_t last_gap_odom_t_ns_ = 0;
+  std::string gap_note_;
+  std::vector<WheelSample> wheel_since_end_;  // wheel samples from just before the last end state on
+  std::optional<WheelSample> last_wheel_;     // newest finite wheel sample
+  bool wheel_slipping_ = false;               // the last sweep's slip verdict: then the wheels are not used
   ClockTrack imu_clock_, sweep_clock_;
   uint64_t clock_resets_ = 0;
   // Output frame <- estimator frame: identity until a restart; then chosen at the fresh estimator's first end
