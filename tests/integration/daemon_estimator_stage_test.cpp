@@ -302,8 +302,8 @@ GapRun runWithLidarGap(const fs::path& dir, Mode mode, int64_t gap_begin_ns, int
       if (!out.poses.empty()) last_pose = out.poses.back();
       if (in_gap) {
         run.poses_in_gap += out.poses.size();
-        // Past the first 0.2 s of the gap every call is degraded and says why.
-        if (imu[next_imu].t_ns - t0 > gap_begin_ns + 300'000'000 &&
+        // Past the first 0.5 s of the gap every call is degraded and says why.
+        if (imu[next_imu].t_ns - t0 > gap_begin_ns + 600'000'000 &&
             (out.state != EstimatorState::kDegraded || out.message.find("dead reckoning") == std::string::npos))
           run.gap_degraded = false;
         if (out.odometry) gap_odom.push_back(*out.odometry);
@@ -381,8 +381,8 @@ TEST(DaemonEstimatorStageGap, LidarGapIsBridgedByDeadReckoning) {
     EXPECT_LT(r[k].relock_error_m, 0.5);
     EXPECT_LT(r[k].relock_jump_m, r[k].gap_end_error_m + 1.0);
     // Odometry goes on at 10 Hz from dead reckoning, degraded, with a covariance that grows and covers the error.
-    EXPECT_GE(r[k].gap_odometry, 45u);
-    EXPECT_LE(r[k].gap_odometry, 50u);
+    EXPECT_GE(r[k].gap_odometry, 42u);  // 10 Hz from 0.5 s into the gap
+    EXPECT_LE(r[k].gap_odometry, 47u);
     EXPECT_TRUE(r[k].gap_sigma_grows);
     EXPECT_TRUE(r[k].gap_degraded);
     EXPECT_LT(r[k].gap_last_error_m, 3.0 * r[k].gap_last_sigma_m) << "the covariance is overconfident";

@@ -30,8 +30,9 @@ class EstimatorStage {
   static constexpr int64_t kWheelMaxAgeNs = 200'000'000;
   // During a LiDAR gap (no sweep end for kGapOdometryAfterNs) the odometry topic carries the dead-reckoned pose
   // every kGapOdometryPeriodNs, state degraded, its covariance grown by the preintegration's noise model; after
-  // kGapOdometryMaxNs without a sweep it stops (the IMU-rate pose topic goes on).
-  static constexpr int64_t kGapOdometryAfterNs = 200'000'000;
+  // kGapOdometryMaxNs without a sweep it stops (the IMU-rate pose topic goes on). Five sweep periods: a sweep
+  // that is merely late (assembly, coverage wait, a busy estimator) never looks like a gap.
+  static constexpr int64_t kGapOdometryAfterNs = 500'000'000;
   static constexpr int64_t kGapOdometryPeriodNs = 100'000'000;
   static constexpr int64_t kGapOdometryMaxNs = 10'000'000'000;
   // Uncertainty of the tracked biases (1 sigma) for that growth: a tracked MEMS IMU's residual bias error.
