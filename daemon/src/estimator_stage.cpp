@@ -118,6 +118,7 @@ bool EstimatorStage::restartOnClockJump(ClockTrack& track, int64_t t_ns, int64_t
   have_end_ = false;
   last_end_.reset();
   wheel_since_end_.clear();
+  last_odom_t_ns_ = INT64_MIN;  // the new time base may be earlier
   last_wheel_.reset();
   since_end_.clear();
   last_pose_t_ns_ = INT64_MIN;
@@ -203,7 +204,14 @@ void EstimatorStage::processSweep(const Sweep& sweep, EstimatorOutput& out) {
     for (int i = 3; i < 6; ++i) tw(i, i) = sigma * sigma;
   }
   odom.twist_cov = toArray(tw);
-  out.odometry = odom;
+  // A sweep that ends before dead-reckoned odometry already published (the partial sweep cut by a LiDAR gap,
+  // flushed late) updates the state but is not published: odometry stamps never go backwards.
+  if (odom.t_ns > last_odom_t_ns_) {
+    out.odometry = odom;
+    last_odom_t_ns_ = odom.t_ns;
+  } else {
+    out.message = "sweep ends before the dead-reckoned odometry already published: state updated, not published";
+  }
   end_cov_ = r.covariance_end;
   end_twist_cov_ = tw;
 
@@ -291,6 +299,7 @@ void EstimatorStage::gapOdometry(EstimatorOutput& out) {
   odom.pose_cov = toArray(cov);
   odom.twist_cov = toArray(end_twist_cov_);
   out.odometry = odom;
+  last_odom_t_ns_ = odom.t_ns;
   char note[160];
   std::snprintf(note, sizeof note, "no sweep for %.1f s: dead reckoning (%s), position sigma %.2f m", dt,
                 use_eta ? "IMU + wheel" : "IMU only", std::sqrt(cov.topLeftCorner<3, 3>().trace()));

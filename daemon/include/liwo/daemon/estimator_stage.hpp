@@ -84,6 +84,7 @@ class EstimatorStage {
   Eigen::Matrix<double, 6, 6> end_cov_ = Eigen::Matrix<double, 6, 6>::Identity();  // its [p, theta] covariance
   Eigen::Matrix<double, 6, 6> end_twist_cov_ = Eigen::Matrix<double, 6, 6>::Identity();
   int64_t last_gap_odom_t_ns_ = 0;
+  int64_t last_odom_t_ns_ = INT64_MIN;  // newest odometry stamp handed out
   std::string gap_note_;
   std::vector<WheelSample> wheel_since_end_;  // wheel samples from just before the last end state on
   std::optional<WheelSample> last_wheel_;     // newest finite wheel sample
