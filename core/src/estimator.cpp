@@ -175,8 +175,18 @@ std::string_view rejectReasonName(SweepRejectReason r) {
   return "unknown";
 }
 
+namespace {
+// The static initialisation as configured; in liwo mode it may also start while driving (wheels give v).
+StaticInitConfig staticInitConfig(const EstimatorConfig& cfg) {
+  StaticInitConfig c = cfg.static_init;
+  c.allow_moving = c.allow_moving || cfg.mode == Mode::kLiwo;
+  c.T_imu_wheel = cfg.extrinsics.T_imu_wheel;
+  return c;
+}
+}  // namespace
+
 Estimator::Estimator(const EstimatorConfig& cfg, Clock now_ns)
-    : cfg_(cfg), now_ns_(std::move(now_ns)), map_(cfg.map) {}
+    : cfg_(cfg), now_ns_(std::move(now_ns)), map_(cfg.map), static_init_(staticInitConfig(cfg)) {}
 Estimator::~Estimator() = default;
 
 void Estimator::addImu(const ImuSample& s) {
@@ -310,6 +320,8 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     x.t_ns = sweep.t_end_ns;
     res.state.begin = x;
     res.state.begin.t_ns = sweep.t_begin_ns;
+    // A moving start: the sweep was taken over span_ns of constant velocity (zero after a standstill).
+    res.state.begin.p = x.p - x.v * (1e-9 * static_cast<double>(span_ns));
     res.state.end = x;
     addToMap(res.state);
     last_end_ = x;

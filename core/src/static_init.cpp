@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 
 namespace liwo {
 namespace {
@@ -14,6 +15,40 @@ std::string fmt2(const char* what, double value, double limit) {
 }
 
 }  // namespace
+
+std::optional<StaticInitializer::Drive> StaticInitializer::steadyDrive() const {
+  if (imu_.size() < 2 || wheel_.size() < 4) return std::nullopt;
+  const int64_t t0 = imu_.front().t_ns, t1 = imu_.back().t_ns, mid = t0 + (t1 - t0) / 2;
+  // The wheels must cover the IMU window (first sample at most 10 % late, last at most 10 % early).
+  const int64_t slack = config_.window_ns / 10;
+  if (wheel_.front().t_ns > t0 + slack || wheel_.back().t_ns < t1 - slack) return std::nullopt;
+  double sum[2] = {0.0, 0.0}, tsum[2] = {0.0, 0.0};
+  int n[2] = {0, 0};
+  for (const WheelSample& w : wheel_) {
+    if (w.t_ns < t0 - slack) continue;
+    const double v = w.speedMps();
+    if (std::min(w.left_mps, w.right_mps) < config_.min_moving_speed_mps) return std::nullopt;  // forward only
+    const int h = w.t_ns < mid ? 0 : 1;
+    sum[h] += v;
+    tsum[h] += 1e-9 * static_cast<double>(w.t_ns - t0);
+    ++n[h];
+  }
+  if (n[0] < 2 || n[1] < 2) return std::nullopt;
+  const double v0 = sum[0] / n[0], v1 = sum[1] / n[1];
+  const double dt = tsum[1] / n[1] - tsum[0] / n[0];
+  if (dt <= 0.0) return std::nullopt;
+  Drive d;
+  d.speed_mps = (sum[0] + sum[1]) / (n[0] + n[1]);
+  d.acc_mps2 = (v1 - v0) / dt;
+  Eigen::Vector3d gyro_sum = Eigen::Vector3d::Zero();
+  for (const ImuSample& s : imu_) gyro_sum += s.gyro_radps;
+  const double gyro_mean = (gyro_sum / static_cast<double>(imu_.size())).norm();
+  if (std::abs(d.acc_mps2) > config_.max_moving_acc_mps2 || gyro_mean > config_.max_moving_gyro_mean_radps)
+    return std::nullopt;
+  // The velocity at the window's end (the state's time), from the mean and the acceleration.
+  d.speed_mps += d.acc_mps2 * (1e-9 * static_cast<double>(t1 - t0) - (tsum[0] + tsum[1]) / (n[0] + n[1]));
+  return d;
+}
 
 void StaticInitializer::addWheel(const WheelSample& s) {
   if (status_ == StaticInitStatus::kDone) return;
@@ -60,6 +95,7 @@ void StaticInitializer::evaluate() {
     if (w.t_ns >= imu_.front().t_ns)
       max_wheel = std::max({max_wheel, std::abs(w.left_mps), std::abs(w.right_mps)});
   }
+  const std::optional<Drive> drive = config_.allow_moving ? steadyDrive() : std::nullopt;
 
   // Motion criteria first: any of them means we wait for the window to become still.
   if (imu_.size() >= 10) {
@@ -73,7 +109,7 @@ void StaticInitializer::evaluate() {
     } else if (std::abs(acc_mean.norm() - config_.gravity_mps2) > config_.max_acc_norm_error_mps2) {
       moving = fmt2("| |acc| - g | (m/s^2)", std::abs(acc_mean.norm() - config_.gravity_mps2),
                     config_.max_acc_norm_error_mps2);
-    } else if (max_wheel > config_.max_wheel_speed_mps) {
+    } else if (max_wheel > config_.max_wheel_speed_mps && !drive) {
       moving = fmt2("wheel speed (m/s)", max_wheel, config_.max_wheel_speed_mps);
     }
     if (!moving.empty()) {
@@ -94,15 +130,22 @@ void StaticInitializer::evaluate() {
   }
 
   StaticInitResult r;
-  const double a_norm = acc_mean.norm();
+  // "Up" in the IMU frame: the mean specific force, less the vehicle's own acceleration on a moving start.
+  const Eigen::Matrix3d R_iw = config_.T_imu_wheel.linear();
+  const Eigen::Vector3d up = drive && max_wheel > config_.max_wheel_speed_mps
+                                 ? (acc_mean - R_iw * Eigen::Vector3d(drive->acc_mps2, 0.0, 0.0)).eval()
+                                 : acc_mean;
+  r.moving = drive && max_wheel > config_.max_wheel_speed_mps;
+  const double a_norm = up.norm();
   const double g = config_.gravity_from_norm ? a_norm : config_.gravity_mps2;
-  const double roll = std::atan2(acc_mean.y(), acc_mean.z());
-  const double pitch = std::atan2(-acc_mean.x(), std::hypot(acc_mean.y(), acc_mean.z()));
+  const double roll = std::atan2(up.y(), up.z());
+  const double pitch = std::atan2(-up.x(), std::hypot(up.y(), up.z()));
   r.state.t_ns = imu_.back().t_ns;
   r.state.q = Eigen::Quaterniond(Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()) *
                                  Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()));
   r.state.bg = gyro_mean;
-  r.state.ba = config_.gravity_from_norm ? Eigen::Vector3d::Zero() : ((a_norm - g) / a_norm * acc_mean).eval();
+  r.state.ba = config_.gravity_from_norm ? Eigen::Vector3d::Zero() : ((a_norm - g) / a_norm * up).eval();
+  if (r.moving) r.state.v = r.state.q * (R_iw * Eigen::Vector3d(drive->speed_mps, 0.0, 0.0));
   r.gravity_w = Eigen::Vector3d(0, 0, -g);
   r.acc_norm_std_mps2 = acc_norm_std;
   r.gyro_std_radps = gyro_std;

@@ -397,4 +397,62 @@ TEST(DaemonEstimatorStageGap, LidarGapIsBridgedByDeadReckoning) {
   fs::remove_all(dir);
 }
 
+// A restart while driving (systemd restarted liwod after a crash, issue #8): the stage starts cold at t = 11 s of
+// the drive, on the 130 m straight at 8 m/s. In liwo the wheels give the velocity, so the static initialisation's
+// moving start gets odometry going within about the 1 s window; it must then track the ground truth.
+TEST(DaemonEstimatorStageRestart, LiwoStartsWhileDriving) {
+  const fs::path dir = fs::temp_directory_path() / ("liwo_stage_restart_test_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  sim::SimOptions opt;
+  opt.seed = 1;
+  opt.duration_s = 25.0;
+  opt.out_dir = dir;
+  opt.dbc_path = test::sourceDir() / "config/dbc/liwo_wheel.dbc";
+  opt.generator = "estimator stage restart test";
+  sim::runSimulation(sim::loadScene("urban_loop"), opt);
+  RecordingReader rec(dir);
+  daemon::Config cfg;
+  cfg.mode = Mode::kLiwo;
+  cfg.estimator.mode = Mode::kLiwo;
+  cfg.estimator.extrinsics = recordingExtrinsics(rec.manifest());
+  cfg.extrinsics = cfg.estimator.extrinsics;
+  EstimatorStage stage(cfg);
+  const auto& imu = rec.imu();
+  const auto& wheel = rec.wheel();
+  const int64_t start_ns = imu.front().t_ns + 11'000'000'000;
+  size_t next_imu = 0, next_wheel = 0;
+  while (next_imu < imu.size() && imu[next_imu].t_ns < start_ns) ++next_imu;
+  while (next_wheel < wheel.size() && wheel[next_wheel].t_ns < start_ns) ++next_wheel;
+  eval::Trajectory odom;
+  int64_t first_odom_ns = 0;
+  Sweep sweep;
+  while (rec.nextSweep(sweep)) {
+    if (sweep.t_begin_ns < start_ns) continue;
+    std::vector<WheelSample> wheels;
+    while (next_wheel < wheel.size() && wheel[next_wheel].t_ns <= sweep.t_end_ns)
+      wheels.push_back(wheel[next_wheel++]);
+    std::vector<ImuSample> samples;
+    while (next_imu < imu.size() && imu[next_imu].t_ns <= sweep.t_end_ns) samples.push_back(imu[next_imu++]);
+    if (next_imu < imu.size()) samples.push_back(imu[next_imu++]);  // covers the end
+    const EstimatorOutput out = stage({&sweep, samples, wheels});
+    if (!out.odometry) continue;
+    if (first_odom_ns == 0) first_odom_ns = out.odometry->t_ns;
+    odom.push_back(stamped(*out.odometry));
+  }
+  fs::path gt_path = dir / "ground_truth.tum";
+  const eval::Trajectory gt = eval::readTum(gt_path);
+  fs::remove_all(dir);
+  ASSERT_GT(first_odom_ns, 0) << "never initialised while driving";
+  const double wait_s = 1e-9 * static_cast<double>(first_odom_ns - start_ns);
+  EXPECT_LT(wait_s, 2.0) << "odometry resumed after " << wait_s << " s";
+  ASSERT_GT(odom.size(), 100u);
+  const eval::Association pairs = eval::associate(gt, odom, 0.02);
+  ASSERT_EQ(pairs.est_index.size(), odom.size());
+  const eval::AteResult ate = eval::computeAte(pairs.gt, pairs.est, eval::AlignMode::kSE3);
+  EXPECT_LT(ate.trans_m.rmse, 0.1);
+  std::printf(
+      "liwo started at 11 s while driving: first odometry after %.2f s, %zu sweeps, ATE %.3f m (max %.3f)\n",
+      wait_s, odom.size(), ate.trans_m.rmse, ate.trans_m.max);
+}
+
 }  // namespace

@@ -10,7 +10,14 @@
 //   velocity 0, position 0, time = last sample of the window.
 // Standstill = over the last window_ns: std of |acc| and of each gyro axis below thresholds, | |acc| - g | and
 // |mean gyro| bounded (rejects steady turns and steady acceleration), and every wheel speed ~ 0 if wheels report.
+// Moving start (allow_moving, liwo: a restart while driving): the same steadiness of the IMU, but the wheels
+// report a steady drive straight ahead (every speed >= min_moving_speed_mps, |mean gyro| small). The wheels give
+// the velocity v_b = R_iw (v, 0, 0) and the acceleration a_b = R_iw (dv/dt, 0, 0) (difference of the window
+// halves' mean speeds, robust to the encoder's quantisation), so the specific force minus a_b is "up":
+//   u = mean acc - a_b, then roll, pitch and ba as above from u; bg = mean gyro (straight: true rate ~ 0);
+//   velocity v_w = R v_b.
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <deque>
 #include <optional>
@@ -30,6 +37,12 @@ struct StaticInitConfig {
   double max_wheel_speed_mps = 0.02;
   double gravity_mps2 = 9.80665;
   bool gravity_from_norm = false;
+  // Moving start (the Estimator enables it in liwo mode and sets T_imu_wheel from its extrinsics).
+  bool allow_moving = false;
+  double min_moving_speed_mps = 1.0;
+  double max_moving_acc_mps2 = 0.5;
+  double max_moving_gyro_mean_radps = 0.01;
+  Eigen::Isometry3d T_imu_wheel = Eigen::Isometry3d::Identity();
 };
 
 enum class StaticInitStatus { kWaitingForStandstill, kCollecting, kDone };
@@ -41,6 +54,7 @@ struct StaticInitResult {
   double gyro_std_radps = 0.0;
   int imu_samples = 0;
   int wheel_samples = 0;
+  bool moving = false;  // a moving start (velocity from the wheels), not a standstill
 };
 
 class StaticInitializer {
@@ -58,7 +72,13 @@ class StaticInitializer {
   int rejectedSamples() const { return rejected_; }
 
  private:
+  struct Drive {
+    double speed_mps = 0.0;  // forward speed at the window's end
+    double acc_mps2 = 0.0;   // forward acceleration over the window
+  };
   void evaluate();
+  // A steady drive straight ahead over the IMU window, as the wheels and gyro report it (moving start).
+  std::optional<Drive> steadyDrive() const;
 
   StaticInitConfig config_;
   std::deque<ImuSample> imu_;
