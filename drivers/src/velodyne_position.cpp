@@ -19,6 +19,8 @@ std::optional<PositionPacket> parsePositionPacket(std::span<const uint8_t> paylo
   nmea::Error err = nmea::Error::None;
   out.rmc = nmea::parseRmc(out.nmea, &err);
   out.nmea_error = err;
+  out.timestamp_valid = out.timestamp_us < 3'600'000'000u;
+  if (!out.timestamp_valid) out.rmc.reset();
   return out;
 }
 

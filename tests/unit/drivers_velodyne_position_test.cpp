@@ -107,6 +107,19 @@ TEST(VelodynePosition, EncodeParseRoundTrip) {
   EXPECT_EQ(pos->rmc->minute, 17);
 }
 
+TEST(VelodynePosition, TimestampOfAnHourOrMoreMarksTheFixUntrusted) {
+  // Found by position_fuzz: microseconds past the hour can only be < 3.6e9; beyond, the packet is corrupt.
+  const auto ok = velodyne::parsePositionPacket(velodyne::encodePositionPacket(3'599'999'999, kReal));
+  ASSERT_TRUE(ok.has_value());
+  EXPECT_TRUE(ok->timestamp_valid);
+  EXPECT_TRUE(ok->rmc.has_value());
+  const auto bad = velodyne::parsePositionPacket(velodyne::encodePositionPacket(3'600'000'000u, kReal));
+  ASSERT_TRUE(bad.has_value());
+  EXPECT_FALSE(bad->timestamp_valid);
+  EXPECT_FALSE(bad->rmc.has_value());
+  EXPECT_EQ(bad->nmea, kReal);  // the sentence stays visible for diagnostics
+}
+
 TEST(VelodynePosition, BadPacketsAreSafe) {
   std::array<uint8_t, 511> small{};
   EXPECT_FALSE(velodyne::parsePositionPacket(small).has_value());

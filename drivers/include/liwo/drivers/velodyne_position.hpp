@@ -14,6 +14,8 @@ enum class PpsStatus : uint8_t { Absent = 0, Synchronizing = 1, Locked = 2, Erro
 
 struct PositionPacket {
   uint32_t timestamp_us = 0;  // microseconds past the hour
+  // false when timestamp_us is an hour or more: the packet is corrupt, and its fix (rmc) is not trusted either.
+  bool timestamp_valid = true;
   PpsStatus pps = PpsStatus::Unknown;
   std::string_view nmea;            // view into the packet bytes, without padding / CR LF
   std::optional<nmea::RmcFix> rmc;  // parsed when the sentence is a valid RMC
