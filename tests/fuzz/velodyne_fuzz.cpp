@@ -40,6 +40,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::span<const uint8_t> in(data, size);
   int64_t host = 0;
   if (size >= 8) std::memcpy(&host, data, 8);
+  // Host clocks (CLOCK_REALTIME ns, ~1.7e18 today) are far from the int64 limits; the decoder's time arithmetic
+  // is meant for |t| < 4e18 (until about 2096), so keep the fuzzed time in [0, 4e18).
+  host = static_cast<int64_t>(static_cast<uint64_t>(host) % 4'000'000'000'000'000'000ULL);
   for (Model m : {Model::VLP16, Model::VLP32C, Model::HDL32E}) decodeAll(m, in, host);
   (void)parsePositionPacket(in);
   (void)liwo::nmea::parseRmc(std::string_view(reinterpret_cast<const char*>(data), size));
