@@ -31,15 +31,15 @@ bool toInt(std::string_view s, int& v) {
   return r.ec == std::errc() && r.ptr == s.data() + s.size();
 }
 
-// ddmm.mmmm (or dddmm.mmmm) -> degrees.
-bool toDegrees(std::string_view s, int degree_digits, double& deg) {
+// ddmm.mmmm (or dddmm.mmmm) -> degrees, at most max_deg (90 latitude, 180 longitude).
+bool toDegrees(std::string_view s, int degree_digits, double max_deg, double& deg) {
   if (s.size() < static_cast<size_t>(degree_digits + 2)) return false;
   int d = 0;
   double minutes = 0.0;
   if (!toInt(s.substr(0, degree_digits), d) || !toDouble(s.substr(degree_digits), minutes)) return false;
-  if (minutes < 0.0 || minutes >= 60.0) return false;
+  if (d < 0 || minutes < 0.0 || minutes >= 60.0) return false;
   deg = d + minutes / 60.0;
-  return true;
+  return deg <= max_deg;
 }
 
 // Days since 1970-01-01 of a proleptic Gregorian date (H. Hinnant's civil-from-days inverse).
@@ -99,7 +99,7 @@ std::optional<RmcFix> parseRmc(std::string_view sentence, Error* error) {
   if (f[2] != "A" && f[2] != "V") return fail(error, Error::BadField);
   fix.valid = f[2] == "A";
   if (!f[3].empty() || !f[5].empty()) {
-    if (!toDegrees(f[3], 2, fix.latitude_deg) || !toDegrees(f[5], 3, fix.longitude_deg))
+    if (!toDegrees(f[3], 2, 90.0, fix.latitude_deg) || !toDegrees(f[5], 3, 180.0, fix.longitude_deg))
       return fail(error, Error::BadField);
     if (f[4] == "S")
       fix.latitude_deg = -fix.latitude_deg;

@@ -93,6 +93,9 @@ TEST(Nmea, RejectsBadSentences) {
   reject(withChecksum("GPRMC,081721.00,A,4950.1,N,02400.7,E,fast,0,200521,,"), nmea::Error::BadField);
   reject(withChecksum("GPRMC,081721.00,A,4950.1,N,02400.7,E,0,0,201321,,"), nmea::Error::BadField);  // month 13
   reject(withChecksum("GPRMC,0817,A,4950.1,N,02400.7,E,0,0,200521,,"), nmea::Error::BadField);
+  // Out of range (found by position_fuzz: 811 degrees of longitude were accepted).
+  reject(withChecksum("GPRMC,220000.00,A,4807.038,N,81131.000,E,022.4,084.4,230394,,"), nmea::Error::BadField);
+  reject(withChecksum("GPRMC,220000.00,A,9107.038,N,01131.000,E,022.4,084.4,230394,,"), nmea::Error::BadField);
 }
 
 TEST(VelodynePosition, EncodeParseRoundTrip) {
