@@ -51,6 +51,15 @@ TEST(Tum, GarbageLinesNameFileAndLine) {
   EXPECT_NE(errorOf("1,,0 0 0 0 0 1\n").find("x.tum:1:"), std::string::npos);
 }
 
+TEST(Tum, HugeQuaternionComponentsNormaliseWithoutOverflow) {
+  // Found by tum_fuzz: |q|^2 of components near 1e200 overflowed to inf and the pose became NaN.
+  const liwo::eval::Trajectory t = liwo::eval::parseTum("1 0 0 0 0 0 1e200 1e200\n", "x.tum");
+  ASSERT_EQ(t.size(), 1u);
+  EXPECT_NEAR(t[0].q.norm(), 1.0, 1e-12);
+  EXPECT_NEAR(t[0].q.z(), std::sqrt(0.5), 1e-12);
+  EXPECT_NEAR(t[0].q.w(), std::sqrt(0.5), 1e-12);
+}
+
 TEST(Tum, NonIncreasingTimeIsAnError) {
   const std::string e = errorOf("1 0 0 0 0 0 0 1\n\n2 0 0 0 0 0 0 1\n2 0 0 0 0 0 0 1\n");
   EXPECT_NE(e.find("x.tum:4:"), std::string::npos) << e;

@@ -23,6 +23,12 @@ Trajectory parseTum(std::string_view text, const std::string& name) {
     double v[8];
     text::parseDoubles(name, line, 0, 8, v);
     Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
+    // Scaled by its largest component first: the squared norm of components near 1e154 or more overflows
+    // (found by tum_fuzz), while the rotation they describe is well defined.
+    const double largest = q.coeffs().cwiseAbs().maxCoeff();
+    if (!(largest > 0.0) || !std::isfinite(largest))
+      throw text::ParseError(name, line.number, "quaternion has zero norm");
+    q.coeffs() /= largest;
     const double norm = q.norm();
     if (!(norm > 1e-9))  // a zero quaternion has no rotation to normalise to
       throw text::ParseError(name, line.number, "quaternion has zero norm");
