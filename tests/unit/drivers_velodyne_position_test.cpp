@@ -112,11 +112,14 @@ TEST(VelodynePosition, EncodeParseRoundTrip) {
 
 TEST(VelodynePosition, TimestampOfAnHourOrMoreMarksTheFixUntrusted) {
   // Found by position_fuzz: microseconds past the hour can only be < 3.6e9; beyond, the packet is corrupt.
-  const auto ok = velodyne::parsePositionPacket(velodyne::encodePositionPacket(3'599'999'999, kReal));
+  // The parsed view points into the packet bytes: keep them alive.
+  const auto ok_bytes = velodyne::encodePositionPacket(3'599'999'999, kReal);
+  const auto ok = velodyne::parsePositionPacket(ok_bytes);
   ASSERT_TRUE(ok.has_value());
   EXPECT_TRUE(ok->timestamp_valid);
   EXPECT_TRUE(ok->rmc.has_value());
-  const auto bad = velodyne::parsePositionPacket(velodyne::encodePositionPacket(3'600'000'000u, kReal));
+  const auto bad_bytes = velodyne::encodePositionPacket(3'600'000'000u, kReal);
+  const auto bad = velodyne::parsePositionPacket(bad_bytes);
   ASSERT_TRUE(bad.has_value());
   EXPECT_FALSE(bad->timestamp_valid);
   EXPECT_FALSE(bad->rmc.has_value());
