@@ -16,7 +16,7 @@ std::string fmt2(const char* what, double value, double limit) {
 
 }  // namespace
 
-std::optional<StaticInitializer::Drive> StaticInitializer::steadyDrive() const {
+std::optional<StaticInitializer::Drive> StaticInitializer::steadyDrive(double gyro_mean_radps) const {
   if (imu_.size() < 2 || wheel_.size() < 4) return std::nullopt;
   const int64_t t0 = imu_.front().t_ns, t1 = imu_.back().t_ns, mid = t0 + (t1 - t0) / 2;
   // The wheels must cover the IMU window (first sample at most 10 % late, last at most 10 % early).
@@ -40,10 +40,7 @@ std::optional<StaticInitializer::Drive> StaticInitializer::steadyDrive() const {
   Drive d;
   d.speed_mps = (sum[0] + sum[1]) / (n[0] + n[1]);
   d.acc_mps2 = (v1 - v0) / dt;
-  Eigen::Vector3d gyro_sum = Eigen::Vector3d::Zero();
-  for (const ImuSample& s : imu_) gyro_sum += s.gyro_radps;
-  const double gyro_mean = (gyro_sum / static_cast<double>(imu_.size())).norm();
-  if (std::abs(d.acc_mps2) > config_.max_moving_acc_mps2 || gyro_mean > config_.max_moving_gyro_mean_radps)
+  if (std::abs(d.acc_mps2) > config_.max_moving_acc_mps2 || gyro_mean_radps > config_.max_moving_gyro_mean_radps)
     return std::nullopt;
   // The velocity at the window's end (the state's time), from the mean and the acceleration.
   d.speed_mps += d.acc_mps2 * (1e-9 * static_cast<double>(t1 - t0) - (tsum[0] + tsum[1]) / (n[0] + n[1]));
@@ -95,7 +92,8 @@ void StaticInitializer::evaluate() {
     if (w.t_ns >= imu_.front().t_ns)
       max_wheel = std::max({max_wheel, std::abs(w.left_mps), std::abs(w.right_mps)});
   }
-  const std::optional<Drive> drive = config_.allow_moving ? steadyDrive() : std::nullopt;
+  const std::optional<Drive> drive = config_.allow_moving ? steadyDrive(gyro_mean.norm()) : std::nullopt;
+  const bool moving_start = drive && max_wheel > config_.max_wheel_speed_mps;  // else a standstill
 
   // Motion criteria first: any of them means we wait for the window to become still.
   if (imu_.size() >= 10) {
@@ -132,10 +130,9 @@ void StaticInitializer::evaluate() {
   StaticInitResult r;
   // "Up" in the IMU frame: the mean specific force, less the vehicle's own acceleration on a moving start.
   const Eigen::Matrix3d R_iw = config_.T_imu_wheel.linear();
-  const Eigen::Vector3d up = drive && max_wheel > config_.max_wheel_speed_mps
-                                 ? (acc_mean - R_iw * Eigen::Vector3d(drive->acc_mps2, 0.0, 0.0)).eval()
-                                 : acc_mean;
-  r.moving = drive && max_wheel > config_.max_wheel_speed_mps;
+  const Eigen::Vector3d up =
+      moving_start ? (acc_mean - R_iw * Eigen::Vector3d(drive->acc_mps2, 0.0, 0.0)).eval() : acc_mean;
+  r.moving = moving_start;
   const double a_norm = up.norm();
   const double g = config_.gravity_from_norm ? a_norm : config_.gravity_mps2;
   const double roll = std::atan2(up.y(), up.z());
@@ -145,7 +142,7 @@ void StaticInitializer::evaluate() {
                                  Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()));
   r.state.bg = gyro_mean;
   r.state.ba = config_.gravity_from_norm ? Eigen::Vector3d::Zero() : ((a_norm - g) / a_norm * up).eval();
-  if (r.moving) r.state.v = r.state.q * (R_iw * Eigen::Vector3d(drive->speed_mps, 0.0, 0.0));
+  if (moving_start) r.state.v = r.state.q * (R_iw * Eigen::Vector3d(drive->speed_mps, 0.0, 0.0));
   r.gravity_w = Eigen::Vector3d(0, 0, -g);
   r.acc_norm_std_mps2 = acc_norm_std;
   r.gyro_std_radps = gyro_std;

@@ -62,7 +62,7 @@ void EstimatorStage::propagate(const ImuSample& s) {
   const Eigen::Vector3d w = s.gyro_radps - hr_.bg;
   const Eigen::Vector3d a_w = hr_.q * (s.acc_mps2 - hr_.ba) + g;
   const bool wheel_aided = cfg_.mode == Mode::kLiwo && last_wheel_ && !wheel_slipping_ &&
-                           s.t_ns - hr_end_t_ns_ > kWheelAidAfterNs &&
+                           s.t_ns - hr_end_.t_ns > kWheelAidAfterNs &&
                            std::llabs(s.t_ns - last_wheel_->t_ns) < kWheelMaxAgeNs;
   if (wheel_aided) {
     // No sweep for a while (a LiDAR gap): the wheels' speed along the vehicle's axis, not the integrated
@@ -225,7 +225,6 @@ void EstimatorStage::processSweep(const Sweep& sweep, EstimatorOutput& out) {
   since_end_.erase(since_end_.begin(), first_after);
   hr_ = end;
   hr_end_ = end;
-  hr_end_t_ns_ = end.t_ns;
   last_gap_odom_t_ns_ = end.t_ns;
   // Keep the wheel samples from the last one at or before the end (the preintegration interpolates there).
   const auto wheel_after = std::find_if(wheel_since_end_.begin(), wheel_since_end_.end(),
@@ -244,7 +243,7 @@ void EstimatorStage::processSweep(const Sweep& sweep, EstimatorOutput& out) {
 
 void EstimatorStage::gapOdometry(EstimatorOutput& out) {
   if (!inertial_ || !have_end_) return;
-  const int64_t since_end_ns = hr_.t_ns - hr_end_t_ns_;
+  const int64_t since_end_ns = hr_.t_ns - hr_end_.t_ns;
   if (since_end_ns < kGapOdometryAfterNs) return;
   // In a gap: degraded, and every call says so (the pipeline keeps the message of the newest call).
   state_ = EstimatorState::kDegraded;
@@ -271,7 +270,7 @@ void EstimatorStage::gapOdometry(EstimatorOutput& out) {
   const bool wheel = cfg_.mode == Mode::kLiwo && !wheel_slipping_;
   const Preintegration pre(
       since_end_, wheel ? std::span<const WheelSample>(wheel_since_end_) : std::span<const WheelSample>(),
-      hr_end_t_ns_, hr_.t_ns, hr_end_.ba, hr_end_.bg, cfg_.estimator.extrinsics.T_imu_wheel, pc);
+      hr_end_.t_ns, hr_.t_ns, hr_end_.ba, hr_end_.bg, cfg_.estimator.extrinsics.T_imu_wheel, pc);
   if (!pre.stats().valid) return;
   const PreintegratedDelta& d = pre.delta();
   const bool use_eta = wheel && d.has_eta;

@@ -123,7 +123,7 @@ struct LidarReceiver::Impl {
   std::vector<Point> points;
   std::vector<velodyne::PointInfo> infos;
   uint64_t socket_rejects_seen = 0;
-  uint64_t clock_jumps_seen = 0;
+  uint64_t clock_reanchors_seen = 0;
   bool pending = false;             // the assembler holds points not yet handed out
   int64_t sweep_first_mono_ns = 0;  // arrival of the first packet of the sweep being filled
   int64_t prev_packet_mono_ns = 0;  // arrival of the previous accepted packet
@@ -160,8 +160,8 @@ void LidarReceiver::Impl::packet(SweepInlet& inlet, const UdpDatagram& d, const 
     if (log_no_clock()) spdlog::warn("lidar: packet dropped, IMU clock not known yet ({} so far)", log_no_clock.n);
     return;
   }
-  if (const uint64_t j = clock.reanchors(); j != clock_jumps_seen) {
-    clock_jumps_seen = j;
+  if (const uint64_t j = clock.reanchors(); j != clock_reanchors_seen) {
+    clock_reanchors_seen = j;
     decoder.resetTime();  // resolve the hour against the re-anchored clock, not the previous packet
     spdlog::warn("lidar: host clock stepped, estimator clock re-anchored; resolving packet times afresh");
   }

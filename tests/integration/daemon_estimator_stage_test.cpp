@@ -27,19 +27,33 @@ eval::StampedPose stamped(const OdometryOut& o) {
   return {1e-9 * static_cast<double>(o.t_ns), o.p, o.q};
 }
 
+// A fresh urban_loop drive (seed 1) of `duration_s` in a per-process temporary folder named after `tag`.
+fs::path simulateUrbanLoop(const std::string& tag, double duration_s) {
+  const fs::path dir = fs::temp_directory_path() / ("liwo_" + tag + "_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  sim::SimOptions opt;
+  opt.seed = 1;
+  opt.duration_s = duration_s;
+  opt.out_dir = dir;
+  opt.dbc_path = test::sourceDir() / "config/dbc/liwo_wheel.dbc";
+  opt.generator = tag;
+  sim::runSimulation(sim::loadScene("urban_loop"), opt);
+  return dir;
+}
+
+// The stage's config for `mode` with the recording's extrinsics.
+daemon::Config stageConfig(const RecordingReader& rec, Mode mode) {
+  daemon::Config cfg;
+  cfg.mode = mode;
+  cfg.estimator.mode = mode;
+  cfg.estimator.extrinsics = recordingExtrinsics(rec.manifest());
+  cfg.extrinsics = cfg.estimator.extrinsics;
+  return cfg;
+}
+
 class DaemonEstimatorStageTest : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    dir_ = fs::temp_directory_path() / ("liwo_estimator_stage_test_" + std::to_string(::getpid()));
-    fs::remove_all(dir_);
-    sim::SimOptions opt;
-    opt.seed = 1;
-    opt.duration_s = 10.0;
-    opt.out_dir = dir_;
-    opt.dbc_path = test::sourceDir() / "config/dbc/liwo_wheel.dbc";
-    opt.generator = "estimator stage test";
-    sim::runSimulation(sim::loadScene("urban_loop"), opt);
-  }
+  static void SetUpTestSuite() { dir_ = simulateUrbanLoop("estimator_stage_test", 10.0); }
   static void TearDownTestSuite() { fs::remove_all(dir_); }
   static fs::path dir_;
 };
@@ -47,12 +61,7 @@ fs::path DaemonEstimatorStageTest::dir_;
 
 TEST_F(DaemonEstimatorStageTest, PosesFollowTheGroundTruthAtImuRate) {
   RecordingReader rec(dir_);
-  daemon::Config cfg;
-  cfg.mode = Mode::kLio;
-  cfg.estimator.mode = Mode::kLio;
-  cfg.estimator.extrinsics = recordingExtrinsics(rec.manifest());
-  cfg.extrinsics = cfg.estimator.extrinsics;
-  EstimatorStage stage(cfg);
+  EstimatorStage stage(stageConfig(rec, Mode::kLio));
 
   const auto& imu = rec.imu();
   std::vector<OdometryOut> odometry, poses;
@@ -158,12 +167,7 @@ struct JumpRun {
 
 JumpRun runWithClockJump(const fs::path& dir, int64_t jump_ns, Mode mode, size_t jump_sweep) {
   RecordingReader rec(dir);
-  daemon::Config cfg;
-  cfg.mode = mode;
-  cfg.estimator.mode = mode;
-  cfg.estimator.extrinsics = recordingExtrinsics(rec.manifest());
-  cfg.extrinsics = cfg.estimator.extrinsics;
-  EstimatorStage stage(cfg);
+  EstimatorStage stage(stageConfig(rec, mode));
   std::vector<ImuSample> imu = rec.imu();
   JumpRun run;
   std::vector<OdometryOut> all;
@@ -261,12 +265,7 @@ struct GapRun {
 
 GapRun runWithLidarGap(const fs::path& dir, Mode mode, int64_t gap_begin_ns, int64_t gap_ns) {
   RecordingReader rec(dir);
-  daemon::Config cfg;
-  cfg.mode = mode;
-  cfg.estimator.mode = mode;
-  cfg.estimator.extrinsics = recordingExtrinsics(rec.manifest());
-  cfg.extrinsics = cfg.estimator.extrinsics;
-  EstimatorStage stage(cfg);
+  EstimatorStage stage(stageConfig(rec, mode));
   const auto& imu = rec.imu();
   const auto& wheel = rec.wheel();
   const eval::Trajectory gt = eval::readTum(dir / "ground_truth.tum");
@@ -359,15 +358,7 @@ GapRun runWithLidarGap(const fs::path& dir, Mode mode, int64_t gap_begin_ns, int
 }
 
 TEST(DaemonEstimatorStageGap, LidarGapIsBridgedByDeadReckoning) {
-  const fs::path dir = fs::temp_directory_path() / ("liwo_stage_gap_test_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  sim::SimOptions opt;
-  opt.seed = 1;
-  opt.duration_s = 30.0;
-  opt.out_dir = dir;
-  opt.dbc_path = test::sourceDir() / "config/dbc/liwo_wheel.dbc";
-  opt.generator = "estimator stage gap test";
-  sim::runSimulation(sim::loadScene("urban_loop"), opt);
+  const fs::path dir = simulateUrbanLoop("stage_gap_test", 30.0);
   GapRun r[2];
   const Mode modes[2] = {Mode::kLio, Mode::kLiwo};
   for (int k = 0; k < 2; ++k) {
@@ -401,22 +392,9 @@ TEST(DaemonEstimatorStageGap, LidarGapIsBridgedByDeadReckoning) {
 // the drive, on the 130 m straight at 8 m/s. In liwo the wheels give the velocity, so the static initialisation's
 // moving start gets odometry going within about the 1 s window; it must then track the ground truth.
 TEST(DaemonEstimatorStageRestart, LiwoStartsWhileDriving) {
-  const fs::path dir = fs::temp_directory_path() / ("liwo_stage_restart_test_" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  sim::SimOptions opt;
-  opt.seed = 1;
-  opt.duration_s = 25.0;
-  opt.out_dir = dir;
-  opt.dbc_path = test::sourceDir() / "config/dbc/liwo_wheel.dbc";
-  opt.generator = "estimator stage restart test";
-  sim::runSimulation(sim::loadScene("urban_loop"), opt);
+  const fs::path dir = simulateUrbanLoop("stage_restart_test", 25.0);
   RecordingReader rec(dir);
-  daemon::Config cfg;
-  cfg.mode = Mode::kLiwo;
-  cfg.estimator.mode = Mode::kLiwo;
-  cfg.estimator.extrinsics = recordingExtrinsics(rec.manifest());
-  cfg.extrinsics = cfg.estimator.extrinsics;
-  EstimatorStage stage(cfg);
+  EstimatorStage stage(stageConfig(rec, Mode::kLiwo));
   const auto& imu = rec.imu();
   const auto& wheel = rec.wheel();
   const int64_t start_ns = imu.front().t_ns + 11'000'000'000;

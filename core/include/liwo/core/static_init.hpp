@@ -77,8 +77,8 @@ class StaticInitializer {
     double acc_mps2 = 0.0;   // forward acceleration over the window
   };
   void evaluate();
-  // A steady drive straight ahead over the IMU window, as the wheels and gyro report it (moving start).
-  std::optional<Drive> steadyDrive() const;
+  // A steady drive straight ahead over the IMU window, as the wheels and the gyro's mean rate report it.
+  std::optional<Drive> steadyDrive(double gyro_mean_radps) const;
 
   StaticInitConfig config_;
   std::deque<ImuSample> imu_;

@@ -79,8 +79,7 @@ class EstimatorStage {
   std::vector<ImuSample> since_end_;  // IMU samples newer than the last end state (re-propagation after a sweep)
   std::vector<OdometryOut> poses_;    // this call's high-rate poses
   int64_t last_pose_t_ns_ = INT64_MIN;
-  int64_t hr_end_t_ns_ = 0;  // the end state the high-rate pose started from
-  NavState hr_end_;          // ... that end state (estimator frame)
+  NavState hr_end_;  // the end state the high-rate pose started from (estimator frame)
   Eigen::Matrix<double, 6, 6> end_cov_ = Eigen::Matrix<double, 6, 6>::Identity();  // its [p, theta] covariance
   Eigen::Matrix<double, 6, 6> end_twist_cov_ = Eigen::Matrix<double, 6, 6>::Identity();
   int64_t last_gap_odom_t_ns_ = 0;
