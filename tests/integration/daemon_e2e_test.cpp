@@ -58,7 +58,9 @@ TEST_F(DaemonE2eTest, LioOverLoopbackPublishesEverySweepAccurately) {
   // Offsets are multiples of 250 so the ports never land on a DDS domain's ports (7400 + 250 d + 0..30).
   o.port_offset = 250 * (20 + static_cast<int>(getpid() % 150));
   o.daemon.mode = "lio";
-  o.daemon.domain = 1 + static_cast<int>(getpid() % 200);
+  // 1..99: apart from the 100..199 the other DDS tests (daemon_dds_test, daemon_liwod_test) draw from, which
+  // ctest -j runs beside this one; a shared domain lets one test's odometry reach the other's subscriber.
+  o.daemon.domain = 1 + static_cast<int>(getpid() % 99);
   if (kSanitized)  // ASan/TSan liwod is 3-10x slower: a lighter map search keeps 1x real time without drops
     o.daemon.estimator_yaml = "preprocess: {max_keypoints: 400}\n";
   o.replay_args = {"--only", "lidar,imu", "--rate", "1"};
