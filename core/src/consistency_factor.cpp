@@ -57,9 +57,14 @@ std::optional<Matrix15d> stateMarginalCovariance(ceres::Problem& problem, const 
   return out;
 }
 
-ConsistencyFactor::ConsistencyFactor(const NavState& prev_end, const Matrix15d& covariance)
-    : prev_(prev_end), sqrt_info_(sqrtInformation<15>(covariance)) {
+ConsistencyFactor::ConsistencyFactor(const NavState& prev_end, const Matrix15d& covariance) {
+  reset(prev_end, covariance);
+}
+
+void ConsistencyFactor::reset(const NavState& prev_end, const Matrix15d& covariance) {
+  prev_ = prev_end;
   prev_.q.normalize();
+  sqrt_info_ = sqrtInformation<15>(covariance);
 }
 
 bool ConsistencyFactor::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {

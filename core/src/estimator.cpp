@@ -5,10 +5,14 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <optional>
+#include <span>
 
 #include "liwo/core/consistency_factor.hpp"
+#include "liwo/core/imu_odometer_factor.hpp"
 #include "liwo/core/inertial_terms.hpp"
 #include "liwo/core/interpolation.hpp"
+#include "liwo/core/lm_solver.hpp"
 #include "liwo/core/manifold.hpp"
 #include "liwo/core/point_to_plane.hpp"
 #include "liwo/core/prediction.hpp"
@@ -16,6 +20,8 @@
 #include "liwo/core/preprocessing.hpp"
 #include "liwo/core/so3.hpp"
 #include "liwo/core/wheel_slip.hpp"
+#include "liwo/core/wheel_velocity_factor.hpp"
+#include "liwo/core/wheel_yaw_rate_factor.hpp"
 
 namespace liwo {
 namespace {
@@ -25,8 +31,15 @@ namespace {
 // with analytic Jacobians in liwo's right-perturbation convention (see manifold.hpp).
 class MotionPriorFactor final : public ceres::SizedCostFunction<6, 3, 4, 3, 4> {
  public:
-  MotionPriorFactor(const Eigen::Vector3d& dp, const Eigen::Quaterniond& dq, double sigma_p, double sigma_q)
-      : dp_(dp), dq_inv_(dq.conjugate()), wp_(1.0 / sigma_p), wq_(1.0 / sigma_q) {}
+  MotionPriorFactor(const Eigen::Vector3d& dp, const Eigen::Quaterniond& dq, double sigma_p, double sigma_q) {
+    reset(dp, dq, sigma_p, sigma_q);
+  }
+  void reset(const Eigen::Vector3d& dp, const Eigen::Quaterniond& dq, double sigma_p, double sigma_q) {
+    dp_ = dp;
+    dq_inv_ = dq.conjugate();
+    wp_ = 1.0 / sigma_p;
+    wq_ = 1.0 / sigma_q;
+  }
 
   bool Evaluate(double const* const* x, double* residuals, double** jac) const override {
     const Eigen::Map<const Eigen::Vector3d> pb(x[0]), pe(x[2]);
@@ -90,6 +103,26 @@ class BudgetCallback final : public ceres::IterationCallback {
   int64_t deadline_ns_;
 };
 
+// Ceres backend: covariance of the end pose, (J^T J)^-1 of the last problem over [p_b, θ_b, p_e, θ_e, the free
+// rest]; `fallback` when the Jacobian cannot be formed or inverted.
+Eigen::Matrix<double, 6, 6> ceresEndCovariance(ceres::Problem& problem, StateBlocks& b, StateBlocks& e,
+                                               const Eigen::Matrix<double, 6, 6>& fallback) {
+  ceres::Problem::EvaluateOptions eo;
+  eo.parameter_blocks = {b.p, b.q, e.p, e.q};  // end pose at tangent columns 6..11
+  for (double* blk : {b.v, b.ba, b.bg, e.v, e.ba, e.bg})
+    if (problem.HasParameterBlock(blk) && !problem.IsParameterBlockConstant(blk))
+      eo.parameter_blocks.push_back(blk);
+  ceres::CRSMatrix J;
+  if (!problem.Evaluate(eo, nullptr, nullptr, nullptr, &J) || J.num_cols < 12) return fallback;
+  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(J.num_cols, J.num_cols);
+  for (int r = 0; r < J.num_rows; ++r) {
+    for (int i = J.rows[r]; i < J.rows[r + 1]; ++i)
+      for (int k = J.rows[r]; k < J.rows[r + 1]; ++k) H(J.cols[i], J.cols[k]) += J.values[i] * J.values[k];
+  }
+  const Eigen::MatrixXd P = H.ldlt().solve(Eigen::MatrixXd::Identity(J.num_cols, J.num_cols));
+  return P.allFinite() ? Eigen::Matrix<double, 6, 6>(P.block<6, 6>(6, 6)) : fallback;
+}
+
 // A keypoint ready for residuals: the return in the IMU frame and its fraction of the sweep.
 struct Keypoint {
   Eigen::Vector3d y;
@@ -141,7 +174,104 @@ Eigen::Vector3d toWorld(const Keypoint& k, const Eigen::Vector3d& pb, const Eige
   return q * k.y + (1.0 - k.alpha) * pb + k.alpha * pe;
 }
 
+// The inertial/wheel terms for the LM backend: the factor objects live here and are reset per outer round, the
+// Huber losses are kept per threshold (no allocation once built).
+class LmInertialSink final : public InertialTermSink {
+ public:
+  explicit LmInertialSink(LmProblem& lm) : lm_(&lm) {}
+  void consistency(const NavState& prev_end, const Matrix15d& covariance) override {
+    consistency_.reset(prev_end, covariance);
+    lm_->add(&consistency_, nullptr, {LmBlock::kPb, LmBlock::kQb, LmBlock::kVb, LmBlock::kBab, LmBlock::kBgb});
+  }
+  bool imu(const PreintegratedDelta& delta, const Eigen::Vector3d& gravity_w, const Eigen::Vector3d& t_ok,
+           bool want_eta, double huber) override {
+    imu_.reset(delta, gravity_w, t_ok, want_eta);
+    lm_->add(&imu_, loss(imu_loss_, huber),
+             {LmBlock::kPb, LmBlock::kQb, LmBlock::kVb, LmBlock::kBab, LmBlock::kBgb, LmBlock::kPe, LmBlock::kQe,
+              LmBlock::kVe, LmBlock::kBae, LmBlock::kBge});
+    return imu_.usesEta();
+  }
+  void wheelVelocity(bool at_begin, double speed_mps, const Eigen::Vector3d& gyro_radps,
+                     const Eigen::Isometry3d& T_imu_wheel, double sigma_forward_mps, double sigma_lateral_mps,
+                     double huber) override {
+    WheelVelocityFactor& f = wheel_velocity_[at_begin ? 0 : 1];
+    f.reset(speed_mps, gyro_radps, T_imu_wheel, sigma_forward_mps, sigma_lateral_mps);
+    if (at_begin) {
+      lm_->add(&f, loss(wheel_loss_, huber), {LmBlock::kQb, LmBlock::kVb, LmBlock::kBgb});
+    } else {
+      lm_->add(&f, loss(wheel_loss_, huber), {LmBlock::kQe, LmBlock::kVe, LmBlock::kBge});
+    }
+  }
+  void yawRate(bool at_begin, const WheelSample& wheel, double track_width_m, const Eigen::Vector3d& gyro_radps,
+               const Eigen::Isometry3d& T_imu_wheel, double sigma_radps, double huber) override {
+    WheelYawRateFactor& f = yaw_rate_[at_begin ? 0 : 1];
+    f.reset(wheel, track_width_m, gyro_radps, T_imu_wheel, sigma_radps);
+    lm_->add(&f, loss(wheel_loss_, huber), {at_begin ? LmBlock::kBgb : LmBlock::kBge});
+  }
+
+ private:
+  struct Huber {
+    double threshold = 0.0;
+    std::optional<ceres::HuberLoss> loss;
+  };
+  static const ceres::LossFunction* loss(Huber& h, double threshold) {
+    if (!(threshold > 0.0)) return nullptr;
+    if (!h.loss || h.threshold != threshold) {
+      h.loss.emplace(threshold);
+      h.threshold = threshold;
+    }
+    return &*h.loss;
+  }
+
+  LmProblem* lm_;
+  ConsistencyFactor consistency_{NavState{}, Matrix15d::Identity()};
+  ImuOdometerFactor imu_;
+  WheelVelocityFactor wheel_velocity_[2] = {
+      {0.0, Eigen::Vector3d::Zero(), Eigen::Isometry3d::Identity(), 1.0, 1.0},
+      {0.0, Eigen::Vector3d::Zero(), Eigen::Isometry3d::Identity(), 1.0, 1.0}};
+  WheelYawRateFactor yaw_rate_[2] = {
+      {WheelSample{}, 1.0, Eigen::Vector3d::Zero(), Eigen::Isometry3d::Identity(), 1.0},
+      {WheelSample{}, 1.0, Eigen::Vector3d::Zero(), Eigen::Isometry3d::Identity(), 1.0}};
+  Huber imu_loss_, wheel_loss_;
+};
+
 }  // namespace
+
+// Everything processSweep needs per sweep, kept across sweeps so that a warm estimator does not allocate.
+struct Estimator::Workspace {
+  explicit Workspace(const EstimatorConfig& cfg) : points({}, cfg.lidar.huber_m), inertial(lm) {
+    const std::size_t max_keys = cfg.preprocess.max_keypoints > 0 ? cfg.preprocess.max_keypoints : 4096;
+    keys.reserve(max_keys);
+    kps.reserve(max_keys);
+    assoc.reserve(max_keys);
+    planes.reserve(max_keys);
+    points.reserve(max_keys);
+    lm.reserveRows(max_keys);
+    nbrs.reserve(cfg.lidar.neighbours);
+  }
+  std::vector<Point> down, keys;
+  std::vector<Keypoint> kps;
+  std::vector<Association> assoc;
+  std::vector<CachedPlane> planes;
+  std::vector<Eigen::Vector3d> nbrs, pts_w;
+  Preintegration preint;
+  // LM backend: the problem and the factor objects its residual blocks point at.
+  LmProblem lm;
+  PointToPlaneBatchFactor points;
+  ConsistencyFactor lidar_consistency{NavState{}, Matrix15d::Identity()};
+  MotionPriorFactor motion_prior{Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity(), 1.0, 1.0};
+  LmInertialSink inertial;
+};
+
+std::string_view solverBackendName(SolverBackend b) {
+  return b == SolverBackend::kLm ? "lm" : "ceres";
+}
+
+std::optional<SolverBackend> parseSolverBackend(std::string_view name) {
+  if (name == "ceres") return SolverBackend::kCeres;
+  if (name == "lm") return SolverBackend::kLm;
+  return std::nullopt;
+}
 
 std::string_view statusName(EstimatorStatus s) {
   switch (s) {
@@ -186,7 +316,11 @@ StaticInitConfig staticInitConfig(const EstimatorConfig& cfg) {
 }  // namespace
 
 Estimator::Estimator(const EstimatorConfig& cfg, Clock now_ns)
-    : cfg_(cfg), now_ns_(std::move(now_ns)), map_(cfg.map), static_init_(staticInitConfig(cfg)) {}
+    : cfg_(cfg),
+      now_ns_(std::move(now_ns)),
+      map_(cfg.map),
+      static_init_(staticInitConfig(cfg)),
+      ws_(std::make_unique<Workspace>(cfg)) {}
 Estimator::~Estimator() = default;
 
 void Estimator::addImu(const ImuSample& s) {
@@ -266,8 +400,10 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   const int64_t t_b_ns = inertial && initialised_ ? last_end_.t_ns : sweep.t_begin_ns;
 
   // --- pre-processing (Sec. IV-A.1) ---
+  Workspace& ws = *ws_;
   PreprocessCounts pc;
-  const std::vector<Point> down = downsampleSweep(sweep, cfg_.preprocess, &pc);
+  std::vector<Point>& down = ws.down;
+  downsampleSweep(sweep, cfg_.preprocess, &pc, down);
   rep.invalid_points = pc.invalid;
   rep.out_of_range_points = pc.out_of_range;
   rep.out_of_time_points = pc.out_of_time;
@@ -277,22 +413,22 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     rep.preprocess_ns = now() - t_start;
     return reject(res, SweepRejectReason::kTooFewPoints);
   }
-  const std::vector<Point> keys =
-      gridSubsample(down, cfg_.preprocess.keypoint_voxel_m, cfg_.preprocess.max_keypoints);
+  std::vector<Point>& keys = ws.keys;
+  gridSubsample(down, cfg_.preprocess.keypoint_voxel_m, cfg_.preprocess.max_keypoints, keys);
   rep.keypoints = keys.size();
   const Eigen::Isometry3d& T_il = cfg_.extrinsics.T_imu_lidar;
   span_ns = sweep.t_end_ns - t_b_ns;
   const double inv_span = 1.0 / static_cast<double>(span_ns);
   const auto alphaOf = [&](int64_t t) { return std::clamp(static_cast<double>(t - t_b_ns) * inv_span, 0.0, 1.0); };
-  std::vector<Keypoint> kps;
-  kps.reserve(keys.size());
+  std::vector<Keypoint>& kps = ws.kps;
+  kps.clear();
   for (const Point& p : keys) kps.push_back({T_il * p.xyz(), alphaOf(p.t_ns)});
   rep.preprocess_ns = now() - t_start;
 
   const auto addToMap = [&](const SweepState& st) {
     const int64_t t0 = now();
-    std::vector<Eigen::Vector3d> pts_w;
-    pts_w.reserve(down.size());
+    std::vector<Eigen::Vector3d>& pts_w = ws.pts_w;
+    pts_w.clear();
     const Eigen::Isometry3d Tb = poseOf(st.begin), Te = poseOf(st.end);
     const Eigen::Quaterniond qb(Tb.linear()), qe(Te.linear());
     for (const Point& p : down) {
@@ -344,14 +480,13 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     have_prev_end_ = false;  // the last motion says nothing about motion after a long gap
   }
   // lio / liwo: preintegrate [last end, sweep end] and predict with eqs. 7-8.
-  std::optional<Preintegration> preint;
+  Preintegration* preint = nullptr;
   if (inertial) {
-    const std::vector<ImuSample> imu(imu_.begin(), imu_.end());
-    const std::vector<WheelSample> wheel(wheel_.begin(), wheel_.end());
-    preint.emplace(imu, wheel, last_end_.t_ns, sweep.t_end_ns, last_end_.ba, last_end_.bg,
-                   cfg_.extrinsics.T_imu_wheel, cfg_.preintegration);
-    if (!preint->stats().valid || preint->stats().imu_steps == 0) {
-      preint.reset();
+    ws.preint.reset(imu_.span(), wheel_.span(), last_end_.t_ns, sweep.t_end_ns, last_end_.ba, last_end_.bg,
+                    cfg_.extrinsics.T_imu_wheel, cfg_.preintegration);
+    if (ws.preint.stats().valid && ws.preint.stats().imu_steps > 0) {
+      preint = &ws.preint;
+    } else {
       ++counters_.sweeps_without_imu;
     }
   }
@@ -391,12 +526,99 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   const LidarResidualConfig& lc = cfg_.lidar;
   const double inv_sigma_l = 1.0 / std::sqrt(lc.point_variance_m2);
   const int64_t deadline_ns = cfg_.solver.time_budget_ns > 0 ? t_start + cfg_.solver.time_budget_ns : 0;
-  std::vector<Association> assoc;
-  assoc.reserve(kps.size());
-  std::vector<Eigen::Vector3d> nbrs;
-  std::vector<CachedPlane> planes(kps.size());
+  std::vector<Association>& assoc = ws.assoc;
+  assoc.clear();
+  std::vector<Eigen::Vector3d>& nbrs = ws.nbrs;
+  std::vector<CachedPlane>& planes = ws.planes;
+  planes.assign(kps.size(), CachedPlane{});
   const double reuse2 = lc.reuse_plane_within_m * lc.reuse_plane_within_m;
-  std::unique_ptr<ceres::Problem> problem;
+  const bool use_lm = cfg_.solver.backend == SolverBackend::kLm;
+  std::unique_ptr<ceres::Problem> problem;  // Ceres backend: the last round's problem, for the covariance
+  LmProblem& lm = ws.lm;
+  bool have_lm_problem = false;
+  const std::span<const WheelSample> wheel = wheel_.span();
+  // One solve over the current associations; true if the time budget stopped it.
+  const auto solveRoundCeres = [&]() -> bool {
+    problem = std::make_unique<ceres::Problem>();
+    problem->AddParameterBlock(b.p, 3);
+    problem->AddParameterBlock(b.q, 4, new RightQuaternionManifold);
+    problem->AddParameterBlock(e.p, 3);
+    problem->AddParameterBlock(e.q, 4, new RightQuaternionManifold);
+    if (!assoc.empty()) {  // one Ceres block for all points (same cost as per-point blocks with HuberLoss)
+      std::vector<PointPlaneTerm> terms;
+      terms.reserve(assoc.size());
+      for (const Association& a : assoc)
+        terms.push_back({kps[a.keypoint].y, kps[a.keypoint].alpha, a.normal, a.d, a.weight * inv_sigma_l});
+      problem->AddResidualBlock(new PointToPlaneBatchFactor(std::move(terms), lc.huber_m), nullptr, b.p, b.q, e.p,
+                                e.q);
+    }
+    if (inertial) {  // consistency + IMU-odometer (+ wheel) residuals over the full states (eqs. 11-13)
+      addInertialWheelResiduals(*problem, b, e, last_end_, preint, wheelAt(wheel, b.t_ns), wheelAt(wheel, e.t_ns),
+                                terms_mode, cfg_.inertial);
+      if (!preint) {  // nothing constrains the end velocity and biases: hold them
+        for (double* blk : {e.v, e.ba, e.bg})
+          if (problem->HasParameterBlock(blk)) problem->SetParameterBlockConstant(blk);
+      }
+    } else {
+      problem->AddResidualBlock(new ConsistencyFactor(last_end_, cons_cov), nullptr, b.p, b.q, b.v, b.ba, b.bg);
+      problem->SetParameterBlockConstant(b.v);
+      problem->SetParameterBlockConstant(b.ba);
+      problem->SetParameterBlockConstant(b.bg);
+      problem->AddResidualBlock(
+          new MotionPriorFactor(cv_dp, cv_dq, cfg_.lidar_mode.cv_sigma_p_m, cfg_.lidar_mode.cv_sigma_q_rad),
+          nullptr, b.p, b.q, e.p, e.q);
+    }
+    ceres::Solver::Options so;
+    so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+    so.max_num_iterations = cfg_.solver.max_solver_iterations;
+    so.num_threads = 1;
+    so.logging_type = ceres::SILENT;
+    so.minimizer_progress_to_stdout = false;
+    BudgetCallback budget(now_ns_, deadline_ns);
+    so.callbacks.push_back(&budget);
+    ceres::Solver::Summary summary;
+    ceres::Solve(so, problem.get(), &summary);
+    rep.solver_iterations += static_cast<int>(summary.iterations.size()) - 1;
+    rep.final_cost = summary.final_cost;
+    return budget.hit;
+  };
+  // The same round with the LM backend: the same terms, on factor objects reset in place (no allocation).
+  const auto solveRoundLm = [&]() -> bool {
+    lm.clear();
+    if (!assoc.empty()) {
+      ws.points.clear();
+      for (const Association& a : assoc)
+        ws.points.add({kps[a.keypoint].y, kps[a.keypoint].alpha, a.normal, a.d, a.weight * inv_sigma_l});
+      lm.add(&ws.points, nullptr, {LmBlock::kPb, LmBlock::kQb, LmBlock::kPe, LmBlock::kQe});
+    }
+    if (inertial) {
+      addInertialWheelTerms(ws.inertial, b, e, last_end_, preint, wheelAt(wheel, b.t_ns), wheelAt(wheel, e.t_ns),
+                            terms_mode, cfg_.inertial);
+      if (!preint) {  // nothing constrains the end velocity and biases: hold them
+        lm.setConstant(LmBlock::kVe);
+        lm.setConstant(LmBlock::kBae);
+        lm.setConstant(LmBlock::kBge);
+      }
+    } else {
+      ws.lidar_consistency.reset(last_end_, cons_cov);
+      lm.add(&ws.lidar_consistency, nullptr,
+             {LmBlock::kPb, LmBlock::kQb, LmBlock::kVb, LmBlock::kBab, LmBlock::kBgb});
+      lm.setConstant(LmBlock::kVb);
+      lm.setConstant(LmBlock::kBab);
+      lm.setConstant(LmBlock::kBgb);
+      ws.motion_prior.reset(cv_dp, cv_dq, cfg_.lidar_mode.cv_sigma_p_m, cfg_.lidar_mode.cv_sigma_q_rad);
+      lm.add(&ws.motion_prior, nullptr, {LmBlock::kPb, LmBlock::kQb, LmBlock::kPe, LmBlock::kQe});
+    }
+    LmOptions o;
+    o.max_iterations = cfg_.solver.max_solver_iterations;
+    o.clock = &now_ns_;
+    o.deadline_ns = deadline_ns;
+    const LmSummary sm = lm.solve(b, e, o);
+    rep.solver_iterations += sm.iterations;
+    rep.final_cost = sm.final_cost;
+    return sm.budget_hit;
+  };
+
   for (int outer = 0; outer < cfg_.solver.max_outer_iterations; ++outer) {
     if (outer > 0 && deadline_ns > 0 && now() > deadline_ns) {
       rep.budget_exceeded = true;
@@ -429,54 +651,18 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     rep.outer_iterations = outer + 1;
 
     const int64_t ts = now();
-    problem = std::make_unique<ceres::Problem>();
-    problem->AddParameterBlock(b.p, 3);
-    problem->AddParameterBlock(b.q, 4, new RightQuaternionManifold);
-    problem->AddParameterBlock(e.p, 3);
-    problem->AddParameterBlock(e.q, 4, new RightQuaternionManifold);
-    if (!assoc.empty()) {  // one Ceres block for all points (same cost as per-point blocks with HuberLoss)
-      std::vector<PointPlaneTerm> terms;
-      terms.reserve(assoc.size());
-      for (const Association& a : assoc)
-        terms.push_back({kps[a.keypoint].y, kps[a.keypoint].alpha, a.normal, a.d, a.weight * inv_sigma_l});
-      problem->AddResidualBlock(new PointToPlaneBatchFactor(std::move(terms), lc.huber_m), nullptr, b.p, b.q, e.p,
-                                e.q);
-    }
-    if (inertial) {  // consistency + IMU-odometer (+ wheel) residuals over the full states (eqs. 11-13)
-      const std::vector<WheelSample> wheel(wheel_.begin(), wheel_.end());
-      addInertialWheelResiduals(*problem, b, e, last_end_, preint ? &*preint : nullptr, wheelAt(wheel, b.t_ns),
-                                wheelAt(wheel, e.t_ns), terms_mode, cfg_.inertial);
-      if (!preint) {  // nothing constrains the end velocity and biases: hold them
-        for (double* blk : {e.v, e.ba, e.bg})
-          if (problem->HasParameterBlock(blk)) problem->SetParameterBlockConstant(blk);
-      }
-    } else {
-      problem->AddResidualBlock(new ConsistencyFactor(last_end_, cons_cov), nullptr, b.p, b.q, b.v, b.ba, b.bg);
-      problem->SetParameterBlockConstant(b.v);
-      problem->SetParameterBlockConstant(b.ba);
-      problem->SetParameterBlockConstant(b.bg);
-      problem->AddResidualBlock(
-          new MotionPriorFactor(cv_dp, cv_dq, cfg_.lidar_mode.cv_sigma_p_m, cfg_.lidar_mode.cv_sigma_q_rad),
-          nullptr, b.p, b.q, e.p, e.q);
-    }
-
-    ceres::Solver::Options so;
-    so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-    so.max_num_iterations = cfg_.solver.max_solver_iterations;
-    so.num_threads = 1;
-    so.logging_type = ceres::SILENT;
-    so.minimizer_progress_to_stdout = false;
-    BudgetCallback budget(now_ns_, deadline_ns);
-    so.callbacks.push_back(&budget);
     const StateBlocks e_before = e;
-    ceres::Solver::Summary summary;
-    ceres::Solve(so, problem.get(), &summary);
+    bool budget_hit = false;
+    if (use_lm) {
+      budget_hit = solveRoundLm();
+      have_lm_problem = true;
+    } else {
+      budget_hit = solveRoundCeres();
+    }
     rep.solve_ns += now() - ts;
-    rep.solver_iterations += static_cast<int>(summary.iterations.size()) - 1;
-    rep.final_cost = summary.final_cost;
     if (!finiteBlocks(b) || !finiteBlocks(e) || !b.toState().v.allFinite() || !e.toState().v.allFinite())
       return reject(res, SweepRejectReason::kSolverFailure);
-    if (budget.hit) {
+    if (budget_hit) {
       rep.budget_exceeded = true;
       break;
     }
@@ -490,21 +676,13 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   // --- covariance of the end pose: (J^T J)^-1 of the last problem over [p_b, θ_b, p_e, θ_e] ---
   const int64_t tc = now();
   if (problem) {
-    ceres::Problem::EvaluateOptions eo;
-    eo.parameter_blocks = {b.p, b.q, e.p, e.q};  // end pose at tangent columns 6..11
-    for (double* blk : {b.v, b.ba, b.bg, e.v, e.ba, e.bg})
-      if (problem->HasParameterBlock(blk) && !problem->IsParameterBlockConstant(blk))
-        eo.parameter_blocks.push_back(blk);
-    ceres::CRSMatrix J;
-    if (problem->Evaluate(eo, nullptr, nullptr, nullptr, &J) && J.num_cols >= 12) {
-      Eigen::MatrixXd H = Eigen::MatrixXd::Zero(J.num_cols, J.num_cols);
-      for (int r = 0; r < J.num_rows; ++r) {
-        for (int i = J.rows[r]; i < J.rows[r + 1]; ++i)
-          for (int k = J.rows[r]; k < J.rows[r + 1]; ++k) H(J.cols[i], J.cols[k]) += J.values[i] * J.values[k];
-      }
-      const Eigen::MatrixXd P = H.ldlt().solve(Eigen::MatrixXd::Identity(J.num_cols, J.num_cols));
-      if (P.allFinite()) res.covariance_end = P.block<6, 6>(6, 6);
-    }
+    res.covariance_end = ceresEndCovariance(*problem, b, e, res.covariance_end);
+  } else if (have_lm_problem) {
+    Matrix30d H;
+    Vector30d g;
+    double cost = 0.0;
+    Eigen::Matrix<double, 6, 6> P;
+    if (lm.linearize(b, e, H, g, cost) && endPoseCovariance(H, lm.freeBlocks(), &P)) res.covariance_end = P;
   }
   rep.solve_ns += now() - tc;
 
@@ -517,7 +695,6 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   res.state.begin = b.toState();
   res.state.end = e.toState();
   if (usesWheel(cfg_.mode) && preint) {  // slip test of the wheel against the solution (wheel_slip.hpp)
-    const std::vector<WheelSample> wheel(wheel_.begin(), wheel_.end());
     const WheelSlipCheck slip = checkWheelSlip(wheel_slip_, res.state.end, wheel, preint->gyroAtEnd(),
                                                preint->T_imu_wheel(), cfg_.inertial, cfg_.wheel_slip);
     rep.wheel_chi2 = slip.chi2;

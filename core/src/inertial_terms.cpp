@@ -55,19 +55,15 @@ std::optional<WheelSample> wheelAt(std::span<const WheelSample> wheel, int64_t t
   return out;
 }
 
-InertialTermsReport addInertialWheelResiduals(ceres::Problem& problem, StateBlocks& begin, StateBlocks& end,
-                                              const NavState& prev_end, Preintegration* preint,
-                                              const std::optional<WheelSample>& wheel_begin,
-                                              const std::optional<WheelSample>& wheel_end, Mode mode,
-                                              const InertialTermsConfig& config,
-                                              const Matrix15d* consistency_covariance) {
+InertialTermsReport addInertialWheelTerms(InertialTermSink& sink, const StateBlocks& begin, const StateBlocks& end,
+                                          const NavState& prev_end, Preintegration* preint,
+                                          const std::optional<WheelSample>& wheel_begin,
+                                          const std::optional<WheelSample>& wheel_end, Mode mode,
+                                          const InertialTermsConfig& config,
+                                          const Matrix15d* consistency_covariance) {
   InertialTermsReport rep;
-  setQuaternionManifold(problem, begin.q);
-  setQuaternionManifold(problem, end.q);
-
   const Matrix15d& cov = consistency_covariance ? *consistency_covariance : config.consistency_covariance;
-  problem.AddResidualBlock(new ConsistencyFactor(prev_end, cov), nullptr, begin.p, begin.q, begin.v, begin.ba,
-                           begin.bg);
+  sink.consistency(prev_end, cov);
   rep.consistency = true;
   ++rep.residual_blocks;
   if (mode == Mode::kLidar) return rep;
@@ -81,11 +77,8 @@ InertialTermsReport addInertialWheelResiduals(ceres::Problem& problem, StateBloc
         Eigen::Map<const Eigen::Vector3d>(begin.ba), Eigen::Map<const Eigen::Vector3d>(begin.bg),
         config.repropagate_ba_threshold, config.repropagate_bg_threshold);
     const bool want_eta = usesWheel(mode);
-    auto* f = new ImuOdometerFactor(preint->delta(), config.gravity_w, t_ok, want_eta);
-    rep.eta = f->usesEta();
+    rep.eta = sink.imu(preint->delta(), config.gravity_w, t_ok, want_eta, config.imu_huber_chi);
     if (want_eta && !rep.eta) appendReason(rep.skipped, "eta: wheel data does not cover the sweep");
-    problem.AddResidualBlock(f, huberOrNull(config.imu_huber_chi), begin.p, begin.q, begin.v, begin.ba, begin.bg,
-                             end.p, end.q, end.v, end.ba, end.bg);
     rep.imu = true;
     ++rep.residual_blocks;
   } else {
@@ -94,36 +87,81 @@ InertialTermsReport addInertialWheelResiduals(ceres::Problem& problem, StateBloc
   if (!usesWheel(mode)) return rep;
 
   const double sigma_lat = config.wheel_non_holonomic ? config.noise.wheel_lateral_sigma_mps : 0.0;
-  struct Side {
-    StateBlocks& x;
-    const std::optional<WheelSample>& w;
-    bool* vel_flag;
-    bool* yaw_flag;
-    bool at_begin;
-  };
-  for (const Side& s : {Side{begin, wheel_begin, &rep.wheel_begin, &rep.yaw_rate_begin, true},
-                        Side{end, wheel_end, &rep.wheel_end, &rep.yaw_rate_end, false}}) {
-    if (!s.w) {
-      appendReason(rep.skipped, s.at_begin ? "wheel: no sample at begin" : "wheel: no sample at end");
+  for (const bool at_begin : {true, false}) {
+    const std::optional<WheelSample>& w = at_begin ? wheel_begin : wheel_end;
+    if (!w) {
+      appendReason(rep.skipped, at_begin ? "wheel: no sample at begin" : "wheel: no sample at end");
       continue;
     }
     // Without IMU data the lever-arm rate term uses w = 0 (gyro := current bias estimate).
-    const Eigen::Vector3d gyro = have_imu ? (s.at_begin ? preint->gyroAtBegin() : preint->gyroAtEnd())
-                                          : Eigen::Map<const Eigen::Vector3d>(s.x.bg).eval();
-    problem.AddResidualBlock(
-        new WheelVelocityFactor(s.w->speedMps(), gyro, T_ok, config.noise.wheel_speed_sigma_mps, sigma_lat),
-        huberOrNull(config.wheel_huber_sigmas), s.x.q, s.x.v, s.x.bg);
-    *s.vel_flag = true;
+    const Eigen::Vector3d gyro = have_imu ? (at_begin ? preint->gyroAtBegin() : preint->gyroAtEnd())
+                                          : Eigen::Map<const Eigen::Vector3d>(at_begin ? begin.bg : end.bg).eval();
+    sink.wheelVelocity(at_begin, w->speedMps(), gyro, T_ok, config.noise.wheel_speed_sigma_mps, sigma_lat,
+                       config.wheel_huber_sigmas);
+    (at_begin ? rep.wheel_begin : rep.wheel_end) = true;
     ++rep.residual_blocks;
     if (config.use_yaw_rate && have_imu && config.track_width_m > 0.0) {
-      problem.AddResidualBlock(
-          new WheelYawRateFactor(*s.w, config.track_width_m, gyro, T_ok, config.noise.wheel_yaw_rate_sigma_radps),
-          huberOrNull(config.wheel_huber_sigmas), s.x.bg);
-      *s.yaw_flag = true;
+      sink.yawRate(at_begin, *w, config.track_width_m, gyro, T_ok, config.noise.wheel_yaw_rate_sigma_radps,
+                   config.wheel_huber_sigmas);
+      (at_begin ? rep.yaw_rate_begin : rep.yaw_rate_end) = true;
       ++rep.residual_blocks;
     }
   }
   return rep;
+}
+
+namespace {
+
+// Adds each term as a new Ceres residual block over the state blocks it depends on.
+class CeresSink final : public InertialTermSink {
+ public:
+  CeresSink(ceres::Problem& problem, StateBlocks& begin, StateBlocks& end)
+      : problem_(problem), b_(begin), e_(end) {}
+  void consistency(const NavState& prev_end, const Matrix15d& covariance) override {
+    problem_.AddResidualBlock(new ConsistencyFactor(prev_end, covariance), nullptr, b_.p, b_.q, b_.v, b_.ba,
+                              b_.bg);
+  }
+  bool imu(const PreintegratedDelta& delta, const Eigen::Vector3d& gravity_w, const Eigen::Vector3d& t_ok,
+           bool want_eta, double huber) override {
+    auto* f = new ImuOdometerFactor(delta, gravity_w, t_ok, want_eta);
+    problem_.AddResidualBlock(f, huberOrNull(huber), b_.p, b_.q, b_.v, b_.ba, b_.bg, e_.p, e_.q, e_.v, e_.ba,
+                              e_.bg);
+    return f->usesEta();
+  }
+  void wheelVelocity(bool at_begin, double speed_mps, const Eigen::Vector3d& gyro_radps,
+                     const Eigen::Isometry3d& T_imu_wheel, double sigma_forward_mps, double sigma_lateral_mps,
+                     double huber) override {
+    StateBlocks& x = at_begin ? b_ : e_;
+    problem_.AddResidualBlock(
+        new WheelVelocityFactor(speed_mps, gyro_radps, T_imu_wheel, sigma_forward_mps, sigma_lateral_mps),
+        huberOrNull(huber), x.q, x.v, x.bg);
+  }
+  void yawRate(bool at_begin, const WheelSample& wheel, double track_width_m, const Eigen::Vector3d& gyro_radps,
+               const Eigen::Isometry3d& T_imu_wheel, double sigma_radps, double huber) override {
+    StateBlocks& x = at_begin ? b_ : e_;
+    problem_.AddResidualBlock(new WheelYawRateFactor(wheel, track_width_m, gyro_radps, T_imu_wheel, sigma_radps),
+                              huberOrNull(huber), x.bg);
+  }
+
+ private:
+  ceres::Problem& problem_;
+  StateBlocks& b_;
+  StateBlocks& e_;
+};
+
+}  // namespace
+
+InertialTermsReport addInertialWheelResiduals(ceres::Problem& problem, StateBlocks& begin, StateBlocks& end,
+                                              const NavState& prev_end, Preintegration* preint,
+                                              const std::optional<WheelSample>& wheel_begin,
+                                              const std::optional<WheelSample>& wheel_end, Mode mode,
+                                              const InertialTermsConfig& config,
+                                              const Matrix15d* consistency_covariance) {
+  setQuaternionManifold(problem, begin.q);
+  setQuaternionManifold(problem, end.q);
+  CeresSink sink(problem, begin, end);
+  return addInertialWheelTerms(sink, begin, end, prev_end, preint, wheel_begin, wheel_end, mode, config,
+                               consistency_covariance);
 }
 
 }  // namespace liwo

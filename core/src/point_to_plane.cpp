@@ -93,6 +93,16 @@ PointToPlaneBatchFactor::PointToPlaneBatchFactor(std::vector<PointPlaneTerm> ter
   *mutable_parameter_block_sizes() = {3, 4, 3, 4};
 }
 
+void PointToPlaneBatchFactor::clear() {
+  terms_.clear();
+  set_num_residuals(0);
+}
+
+void PointToPlaneBatchFactor::add(const PointPlaneTerm& t) {
+  terms_.push_back(t);
+  set_num_residuals(static_cast<int>(terms_.size()));
+}
+
 bool PointToPlaneBatchFactor::Evaluate(double const* const* parameters, double* residuals,
                                        double** jacobians) const {
   const Eigen::Map<const Eigen::Vector3d> tb(parameters[0]), te(parameters[2]);

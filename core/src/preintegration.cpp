@@ -19,9 +19,8 @@ bool finite(const WheelSample& s) {
 
 // Keeps samples strictly increasing in time and finite; everything else is counted and dropped.
 template <class S>
-std::vector<S> acceptMonotonic(std::span<const S> in, int& rejected) {
-  std::vector<S> out;
-  out.reserve(in.size());
+void acceptMonotonic(std::span<const S> in, int& rejected, std::vector<S>& out) {
+  out.clear();
   for (const S& s : in) {
     if (!finite(s) || (!out.empty() && s.t_ns <= out.back().t_ns)) {
       ++rejected;
@@ -29,7 +28,6 @@ std::vector<S> acceptMonotonic(std::span<const S> in, int& rejected) {
     }
     out.push_back(s);
   }
-  return out;
 }
 
 double fraction(int64_t t0, int64_t t1, int64_t t) {
@@ -94,17 +92,31 @@ Eigen::Vector3d PreintegratedDelta::correctedEta(const Eigen::Vector3d& bg) cons
 Preintegration::Preintegration(std::span<const ImuSample> imu, std::span<const WheelSample> wheel,
                                int64_t t_begin_ns, int64_t t_end_ns, const Eigen::Vector3d& ba,
                                const Eigen::Vector3d& bg, const Eigen::Isometry3d& T_imu_wheel,
-                               const PreintegrationConfig& config)
-    : t_begin_ns_(t_begin_ns),
-      t_end_ns_(std::max(t_end_ns, t_begin_ns)),
-      T_imu_wheel_(T_imu_wheel),
-      config_(config) {
-  const std::vector<ImuSample> imu_ok = acceptMonotonic(imu, stats_.rejected_non_monotonic);
-  const std::vector<WheelSample> wheel_ok = acceptMonotonic(wheel, stats_.rejected_non_monotonic);
+                               const PreintegrationConfig& config) {
+  reset(imu, wheel, t_begin_ns, t_end_ns, ba, bg, T_imu_wheel, config);
+}
+
+Preintegration::Preintegration() {
+  reset({}, {}, 0, 0, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Isometry3d::Identity());
+}
+
+void Preintegration::reset(std::span<const ImuSample> imu, std::span<const WheelSample> wheel, int64_t t_begin_ns,
+                           int64_t t_end_ns, const Eigen::Vector3d& ba, const Eigen::Vector3d& bg,
+                           const Eigen::Isometry3d& T_imu_wheel, const PreintegrationConfig& config) {
+  t_begin_ns_ = t_begin_ns;
+  t_end_ns_ = std::max(t_end_ns, t_begin_ns);
+  T_imu_wheel_ = T_imu_wheel;
+  config_ = config;
+  stats_ = PreintegrationStats{};
+  nodes_.clear();
+  acceptMonotonic(imu, stats_.rejected_non_monotonic, imu_ok_);
+  acceptMonotonic(wheel, stats_.rejected_non_monotonic, wheel_ok_);
+  const std::vector<ImuSample>& imu_ok = imu_ok_;
+  const std::vector<WheelSample>& wheel_ok = wheel_ok_;
   stats_.valid = !imu_ok.empty() && t_end_ns >= t_begin_ns;
   stats_.has_wheel = stats_.valid && wheelCovers(wheel_ok, t_begin_ns_, t_end_ns_, config_.max_wheel_gap_ns);
   if (!stats_.valid) {
-    nodes_ = {Node{t_begin_ns_, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), 0.0}};
+    nodes_.push_back(Node{t_begin_ns_, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), 0.0});
     repropagate(ba, bg);
     return;
   }

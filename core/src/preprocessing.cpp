@@ -54,7 +54,8 @@ class KeySet {
 
 }  // namespace
 
-std::vector<Point> downsampleSweep(const Sweep& sweep, const PreprocessConfig& cfg, PreprocessCounts* counts) {
+void downsampleSweep(const Sweep& sweep, const PreprocessConfig& cfg, PreprocessCounts* counts,
+                     std::vector<Point>& out) {
   PreprocessCounts c;
   c.input = sweep.points.size();
   const double inv = 1.0 / cfg.voxel_size_m;
@@ -62,8 +63,7 @@ std::vector<Point> downsampleSweep(const Sweep& sweep, const PreprocessConfig& c
   const double max2 = cfg.max_range_m * cfg.max_range_m;
   const std::size_t stride = cfg.point_stride > 1 ? static_cast<std::size_t>(cfg.point_stride) : 1;
   KeySet occupied(sweep.points.size() / stride + 16);
-  std::vector<Point> out;
-  out.reserve(sweep.points.size() / stride / 4 + 16);
+  out.clear();
   for (std::size_t i = 0; i < sweep.points.size(); i += stride) {
     const Point& p = sweep.points[i];
     if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
@@ -84,14 +84,20 @@ std::vector<Point> downsampleSweep(const Sweep& sweep, const PreprocessConfig& c
   }
   c.kept = out.size();
   if (counts != nullptr) *counts = c;
+}
+
+std::vector<Point> downsampleSweep(const Sweep& sweep, const PreprocessConfig& cfg, PreprocessCounts* counts) {
+  std::vector<Point> out;
+  out.reserve(sweep.points.size() / 4 + 16);
+  downsampleSweep(sweep, cfg, counts, out);
   return out;
 }
 
-std::vector<Point> gridSubsample(const std::vector<Point>& points, double voxel_m, std::size_t max_count) {
+void gridSubsample(const std::vector<Point>& points, double voxel_m, std::size_t max_count,
+                   std::vector<Point>& out) {
   const double inv = 1.0 / voxel_m;
   KeySet occupied(points.size() + 16);
-  std::vector<Point> out;
-  out.reserve(points.size() / 4 + 16);
+  out.clear();
   constexpr float kLimit = static_cast<float>(1 << 20) - 2.f;
   for (const Point& p : points) {
     const float ax = std::abs(p.x * static_cast<float>(inv)), ay = std::abs(p.y * static_cast<float>(inv)),
@@ -100,12 +106,17 @@ std::vector<Point> gridSubsample(const std::vector<Point>& points, double voxel_
     if (occupied.insert(packVoxel(p.x, p.y, p.z, inv))) out.push_back(p);
   }
   if (max_count > 0 && out.size() > max_count) {
-    std::vector<Point> thinned;
-    thinned.reserve(max_count);
+    // In place: the source index k * step >= k, so nothing is overwritten before it is read.
     const double step = static_cast<double>(out.size()) / static_cast<double>(max_count);
-    for (std::size_t k = 0; k < max_count; ++k) thinned.push_back(out[static_cast<std::size_t>(k * step)]);
-    out.swap(thinned);
+    for (std::size_t k = 0; k < max_count; ++k) out[k] = out[static_cast<std::size_t>(k * step)];
+    out.resize(max_count);
   }
+}
+
+std::vector<Point> gridSubsample(const std::vector<Point>& points, double voxel_m, std::size_t max_count) {
+  std::vector<Point> out;
+  out.reserve(points.size() / 4 + 16);
+  gridSubsample(points, voxel_m, max_count, out);
   return out;
 }
 

@@ -8,7 +8,9 @@ double wheelVelocityChi2(const NavState& x, const WheelSample& wheel, const Eige
                          const Eigen::Isometry3d& T_imu_wheel, double sigma_forward_mps,
                          double sigma_lateral_mps) {
   // The same residual the solver uses, so the test and the factor can never disagree on conventions.
-  const WheelVelocityFactor f(wheel.speedMps(), gyro_radps, T_imu_wheel, sigma_forward_mps, sigma_lateral_mps);
+  // One factor per thread, reset per call: constructing a Ceres cost function allocates (issue #6).
+  thread_local WheelVelocityFactor f(0.0, Eigen::Vector3d::Zero(), Eigen::Isometry3d::Identity(), 1.0, 1.0);
+  f.reset(wheel.speedMps(), gyro_radps, T_imu_wheel, sigma_forward_mps, sigma_lateral_mps);
   const Eigen::Vector4d q(x.q.x(), x.q.y(), x.q.z(), x.q.w());
   const double* params[3] = {q.data(), x.v.data(), x.bg.data()};
   Eigen::Vector3d r;

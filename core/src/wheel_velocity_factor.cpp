@@ -6,8 +6,17 @@ namespace liwo {
 
 WheelVelocityFactor::WheelVelocityFactor(double speed_mps, const Eigen::Vector3d& gyro_radps,
                                          const Eigen::Isometry3d& T_imu_wheel, double sigma_forward_mps,
-                                         double sigma_lateral_mps)
-    : speed_mps_(speed_mps), gyro_(gyro_radps), R_ok_(T_imu_wheel.linear()), t_ok_(T_imu_wheel.translation()) {
+                                         double sigma_lateral_mps) {
+  reset(speed_mps, gyro_radps, T_imu_wheel, sigma_forward_mps, sigma_lateral_mps);
+}
+
+void WheelVelocityFactor::reset(double speed_mps, const Eigen::Vector3d& gyro_radps,
+                                const Eigen::Isometry3d& T_imu_wheel, double sigma_forward_mps,
+                                double sigma_lateral_mps) {
+  speed_mps_ = speed_mps;
+  gyro_ = gyro_radps;
+  R_ok_ = T_imu_wheel.linear();
+  t_ok_ = T_imu_wheel.translation();
   const double w_lat = sigma_lateral_mps > 0.0 ? 1.0 / sigma_lateral_mps : 0.0;
   W_ = Eigen::Vector3d(1.0 / sigma_forward_mps, w_lat, w_lat).asDiagonal();
 }

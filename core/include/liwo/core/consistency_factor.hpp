@@ -32,6 +32,8 @@ std::optional<Matrix15d> stateMarginalCovariance(ceres::Problem& problem, const 
 class ConsistencyFactor final : public ceres::SizedCostFunction<15, 3, 4, 3, 3, 3> {
  public:
   ConsistencyFactor(const NavState& prev_end, const Matrix15d& covariance);
+  // The same as constructing anew, without allocation (for objects reused across sweeps).
+  void reset(const NavState& prev_end, const Matrix15d& covariance);
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 

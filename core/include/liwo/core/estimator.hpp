@@ -4,16 +4,19 @@
 // (eq. 13) and, depending on the mode, inertial/wheel residuals; finally deskew the sweep with the optimised
 // states and add it to the map.
 //
+// Memory: with solver.backend = lm a warm estimator allocates nothing per sweep (tests/unit/
+// core_estimator_alloc_test.cpp); buffers grow only when a sweep or the map is bigger than any before.
+//
 // Threading: none inside. A single caller thread (the daemon's estimator thread) owns the object and calls every
 // method; there is no clock inside either: time budgets and stage timings use the injected `now_ns`.
 #include <Eigen/Core>
 #include <cstdint>
-#include <deque>
 #include <functional>
 #include <memory>
 #include <string_view>
 
 #include "liwo/core/estimator_config.hpp"
+#include "liwo/core/sample_buffer.hpp"
 #include "liwo/core/static_init.hpp"
 #include "liwo/core/sweep_report.hpp"
 #include "liwo/core/types.hpp"
@@ -107,8 +110,12 @@ class Estimator {
   bool have_prev_end_ = false;
   StaticInitializer static_init_;
   Eigen::Vector3d gravity_w_{0.0, 0.0, -9.80665};
-  std::deque<ImuSample> imu_;
-  std::deque<WheelSample> wheel_;
+  // Contiguous FIFOs of about the last 10 s at 1 kHz: no allocation per sample, spans without copies.
+  SampleBuffer<ImuSample> imu_{10000};
+  SampleBuffer<WheelSample> wheel_{10000};
+  // Every per-sweep buffer, solver and factor object, reused from sweep to sweep (no allocation once warm).
+  struct Workspace;
+  std::unique_ptr<Workspace> ws_;
 };
 
 }  // namespace liwo

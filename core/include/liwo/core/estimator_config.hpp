@@ -2,6 +2,8 @@
 // All tunables of the estimator, with defaults that run KITTI-like 10 Hz spinning LiDARs. The YAML loader
 // (tools) maps keys one-to-one onto these fields.
 #include <cstdint>
+#include <optional>
+#include <string_view>
 
 #include "liwo/core/inertial_terms.hpp"
 #include "liwo/core/mode.hpp"
@@ -28,7 +30,14 @@ struct LidarResidualConfig {
   double reuse_plane_within_m = 0.02;
 };
 
+// Who solves each outer round: Ceres (the reference), or liwo's own Levenberg-Marquardt over the 30 tangent
+// dimensions of (x_b, x_e) (lm_solver.hpp), which evaluates the same cost functions and allocates nothing.
+enum class SolverBackend { kCeres, kLm };
+std::string_view solverBackendName(SolverBackend b);
+std::optional<SolverBackend> parseSolverBackend(std::string_view name);  // "ceres" or "lm"
+
 struct SolverConfig {
+  SolverBackend backend = SolverBackend::kCeres;
   int max_outer_iterations = 6;           // re-association rounds
   int max_solver_iterations = 4;          // Ceres iterations per round
   double converged_translation_m = 1e-3;  // stop re-associating when a round moves the end pose less than this

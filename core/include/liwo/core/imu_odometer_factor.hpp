@@ -24,18 +24,27 @@ class ImuOdometerFactor final : public ceres::CostFunction {
   // use_eta is ignored (false) when the preintegration has no wheel data.
   ImuOdometerFactor(const PreintegratedDelta& delta, const Eigen::Vector3d& gravity_w, const Eigen::Vector3d& t_ok,
                     bool use_eta);
+  // A placeholder (identity delta, no eta) for objects reused across sweeps through reset().
+  ImuOdometerFactor();
+  // The same as constructing anew, without allocation (the row count follows use_eta).
+  void reset(const PreintegratedDelta& delta, const Eigen::Vector3d& gravity_w, const Eigen::Vector3d& t_ok,
+             bool use_eta);
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
   bool usesEta() const { return use_eta_; }
-  const Eigen::MatrixXd& sqrtInformation() const { return sqrt_info_; }
+  // Whitening of the rows: the top-left num_residuals() x num_residuals() block (fixed storage: no allocation).
+  const Eigen::Matrix<double, 18, 18>& sqrtInformation() const { return sqrt_info_; }
 
  private:
   PreintegratedDelta delta_;
   Eigen::Vector3d g_;
   Eigen::Vector3d t_ok_;
+  template <int N>
+  bool evaluateRows(double const* const* parameters, double* residuals, double** jacobians) const;
+
   bool use_eta_;
-  Eigen::MatrixXd sqrt_info_;
+  Eigen::Matrix<double, 18, 18> sqrt_info_;
 };
 
 }  // namespace liwo

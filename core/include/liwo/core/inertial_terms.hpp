@@ -48,6 +48,32 @@ struct InertialTermsReport {
   std::string skipped;  // why something the mode asks for was not added (empty when nothing was skipped)
 };
 
+// Receives the residual blocks addInertialWheelTerms decides on (huber: the Huber threshold of the block's loss,
+// 0 = plain least squares). addInertialWheelResiduals adds them to a Ceres problem; the estimator's own solver
+// (lm_solver.hpp) resets factor objects it keeps, so both backends get the same terms.
+class InertialTermSink {
+ public:
+  virtual ~InertialTermSink() = default;
+  virtual void consistency(const NavState& prev_end, const Matrix15d& covariance) = 0;
+  // Returns whether the added factor uses the eta rows (it cannot without wheel data in the preintegration).
+  virtual bool imu(const PreintegratedDelta& delta, const Eigen::Vector3d& gravity_w, const Eigen::Vector3d& t_ok,
+                   bool want_eta, double huber) = 0;
+  virtual void wheelVelocity(bool at_begin, double speed_mps, const Eigen::Vector3d& gyro_radps,
+                             const Eigen::Isometry3d& T_imu_wheel, double sigma_forward_mps,
+                             double sigma_lateral_mps, double huber) = 0;
+  virtual void yawRate(bool at_begin, const WheelSample& wheel, double track_width_m,
+                       const Eigen::Vector3d& gyro_radps, const Eigen::Isometry3d& T_imu_wheel, double sigma_radps,
+                       double huber) = 0;
+};
+
+// The decisions of addInertialWheelResiduals (below), delivered to any sink. Does not set manifolds.
+InertialTermsReport addInertialWheelTerms(InertialTermSink& sink, const StateBlocks& begin, const StateBlocks& end,
+                                          const NavState& prev_end, Preintegration* preint,
+                                          const std::optional<WheelSample>& wheel_begin,
+                                          const std::optional<WheelSample>& wheel_end, Mode mode,
+                                          const InertialTermsConfig& config,
+                                          const Matrix15d* consistency_covariance = nullptr);
+
 // preint may be null (no IMU data); it is re-integrated in place when the begin bias estimate has moved beyond
 // the thresholds. wheel_begin / wheel_end are wheel samples at begin.t_ns / end.t_ns (see wheelAt).
 // consistency_covariance overrides config.consistency_covariance (e.g. the previous solution's marginal).

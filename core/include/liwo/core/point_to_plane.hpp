@@ -76,6 +76,11 @@ class PointToPlaneBatchFactor final : public ceres::CostFunction {
   PointToPlaneBatchFactor(std::vector<PointPlaneTerm> terms, double huber_m);
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
+  // Reuse across sweeps without allocation once the capacity suffices: clear(), then add() each term.
+  void clear();
+  void add(const PointPlaneTerm& t);
+  void reserve(std::size_t n) { terms_.reserve(n); }
+
  private:
   std::vector<PointPlaneTerm> terms_;
   double huber_m_;

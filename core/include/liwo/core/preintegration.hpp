@@ -73,6 +73,13 @@ class Preintegration {
   Preintegration(std::span<const ImuSample> imu, std::span<const WheelSample> wheel, int64_t t_begin_ns,
                  int64_t t_end_ns, const Eigen::Vector3d& ba, const Eigen::Vector3d& bg,
                  const Eigen::Isometry3d& T_imu_wheel, const PreintegrationConfig& config = {});
+  // An empty, invalid preintegration (reset() makes it useful; for objects reused across sweeps).
+  Preintegration();
+
+  // The same as constructing anew, but reusing this object's buffers (no allocation once they are big enough).
+  void reset(std::span<const ImuSample> imu, std::span<const WheelSample> wheel, int64_t t_begin_ns,
+             int64_t t_end_ns, const Eigen::Vector3d& ba, const Eigen::Vector3d& bg,
+             const Eigen::Isometry3d& T_imu_wheel, const PreintegrationConfig& config = {});
 
   // Integrate again from the stored samples with new biases (when first-order correction is not enough).
   void repropagate(const Eigen::Vector3d& ba, const Eigen::Vector3d& bg);
@@ -98,7 +105,9 @@ class Preintegration {
     double speed_mps;
   };
   std::vector<Node> nodes_;
-  int64_t t_begin_ns_, t_end_ns_;
+  std::vector<ImuSample> imu_ok_;  // scratch of reset(): the accepted samples
+  std::vector<WheelSample> wheel_ok_;
+  int64_t t_begin_ns_ = 0, t_end_ns_ = 0;
   Eigen::Isometry3d T_imu_wheel_;
   PreintegrationConfig config_;
   PreintegrationStats stats_;

@@ -29,10 +29,16 @@ struct PreprocessCounts {
 
 // One point per voxel of `voxel_size_m` (the first valid point seen in each voxel, so the result is a subset of
 // real returns, not centroids). Drops invalid, out-of-range and out-of-time points and counts them.
+// The first form writes into `out` (cleared first; reusing it across sweeps avoids allocation once warm).
+void downsampleSweep(const Sweep& sweep, const PreprocessConfig& cfg, PreprocessCounts* counts,
+                     std::vector<Point>& out);
 std::vector<Point> downsampleSweep(const Sweep& sweep, const PreprocessConfig& cfg, PreprocessCounts* counts);
 
 // One point per voxel of `voxel_m` from already filtered points; if more than max_count remain, keeps an even
 // stride of them (deterministic) so the residual count is bounded.
+// The first form writes into `out` (cleared first; must not be `points`).
+void gridSubsample(const std::vector<Point>& points, double voxel_m, std::size_t max_count,
+                   std::vector<Point>& out);
 std::vector<Point> gridSubsample(const std::vector<Point>& points, double voxel_m, std::size_t max_count);
 
 }  // namespace liwo

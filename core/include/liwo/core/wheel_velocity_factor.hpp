@@ -16,6 +16,9 @@ class WheelVelocityFactor final : public ceres::SizedCostFunction<3, 4, 3, 3> {
  public:
   WheelVelocityFactor(double speed_mps, const Eigen::Vector3d& gyro_radps, const Eigen::Isometry3d& T_imu_wheel,
                       double sigma_forward_mps, double sigma_lateral_mps);
+  // The same as constructing anew, without allocation (for objects reused across sweeps).
+  void reset(double speed_mps, const Eigen::Vector3d& gyro_radps, const Eigen::Isometry3d& T_imu_wheel,
+             double sigma_forward_mps, double sigma_lateral_mps);
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 

@@ -16,6 +16,9 @@ class WheelYawRateFactor final : public ceres::SizedCostFunction<1, 3> {
  public:
   WheelYawRateFactor(const WheelSample& wheel, double track_width_m, const Eigen::Vector3d& gyro_radps,
                      const Eigen::Isometry3d& T_imu_wheel, double sigma_radps);
+  // The same as constructing anew, without allocation (for objects reused across sweeps).
+  void reset(const WheelSample& wheel, double track_width_m, const Eigen::Vector3d& gyro_radps,
+             const Eigen::Isometry3d& T_imu_wheel, double sigma_radps);
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
