@@ -174,67 +174,6 @@ Eigen::Vector3d toWorld(const Keypoint& k, const Eigen::Vector3d& pb, const Eige
   return q * k.y + (1.0 - k.alpha) * pb + k.alpha * pe;
 }
 
-// The inertial/wheel terms for the LM backend: the factor objects live here and are reset per outer round, the
-// Huber losses are kept per threshold (no allocation once built).
-class LmInertialSink final : public InertialTermSink {
- public:
-  explicit LmInertialSink(LmProblem& lm) : lm_(&lm) {}
-  void consistency(const NavState& prev_end, const Matrix15d& covariance) override {
-    consistency_.reset(prev_end, covariance);
-    lm_->add(&consistency_, nullptr, {LmBlock::kPb, LmBlock::kQb, LmBlock::kVb, LmBlock::kBab, LmBlock::kBgb});
-  }
-  bool imu(const PreintegratedDelta& delta, const Eigen::Vector3d& gravity_w, const Eigen::Vector3d& t_ok,
-           bool want_eta, double huber) override {
-    imu_.reset(delta, gravity_w, t_ok, want_eta);
-    lm_->add(&imu_, loss(imu_loss_, huber),
-             {LmBlock::kPb, LmBlock::kQb, LmBlock::kVb, LmBlock::kBab, LmBlock::kBgb, LmBlock::kPe, LmBlock::kQe,
-              LmBlock::kVe, LmBlock::kBae, LmBlock::kBge});
-    return imu_.usesEta();
-  }
-  void wheelVelocity(bool at_begin, double speed_mps, const Eigen::Vector3d& gyro_radps,
-                     const Eigen::Isometry3d& T_imu_wheel, double sigma_forward_mps, double sigma_lateral_mps,
-                     double huber) override {
-    WheelVelocityFactor& f = wheel_velocity_[at_begin ? 0 : 1];
-    f.reset(speed_mps, gyro_radps, T_imu_wheel, sigma_forward_mps, sigma_lateral_mps);
-    if (at_begin) {
-      lm_->add(&f, loss(wheel_loss_, huber), {LmBlock::kQb, LmBlock::kVb, LmBlock::kBgb});
-    } else {
-      lm_->add(&f, loss(wheel_loss_, huber), {LmBlock::kQe, LmBlock::kVe, LmBlock::kBge});
-    }
-  }
-  void yawRate(bool at_begin, const WheelSample& wheel, double track_width_m, const Eigen::Vector3d& gyro_radps,
-               const Eigen::Isometry3d& T_imu_wheel, double sigma_radps, double huber) override {
-    WheelYawRateFactor& f = yaw_rate_[at_begin ? 0 : 1];
-    f.reset(wheel, track_width_m, gyro_radps, T_imu_wheel, sigma_radps);
-    lm_->add(&f, loss(wheel_loss_, huber), {at_begin ? LmBlock::kBgb : LmBlock::kBge});
-  }
-
- private:
-  struct Huber {
-    double threshold = 0.0;
-    std::optional<ceres::HuberLoss> loss;
-  };
-  static const ceres::LossFunction* loss(Huber& h, double threshold) {
-    if (!(threshold > 0.0)) return nullptr;
-    if (!h.loss || h.threshold != threshold) {
-      h.loss.emplace(threshold);
-      h.threshold = threshold;
-    }
-    return &*h.loss;
-  }
-
-  LmProblem* lm_;
-  ConsistencyFactor consistency_{NavState{}, Matrix15d::Identity()};
-  ImuOdometerFactor imu_;
-  WheelVelocityFactor wheel_velocity_[2] = {
-      {0.0, Eigen::Vector3d::Zero(), Eigen::Isometry3d::Identity(), 1.0, 1.0},
-      {0.0, Eigen::Vector3d::Zero(), Eigen::Isometry3d::Identity(), 1.0, 1.0}};
-  WheelYawRateFactor yaw_rate_[2] = {
-      {WheelSample{}, 1.0, Eigen::Vector3d::Zero(), Eigen::Isometry3d::Identity(), 1.0},
-      {WheelSample{}, 1.0, Eigen::Vector3d::Zero(), Eigen::Isometry3d::Identity(), 1.0}};
-  Huber imu_loss_, wheel_loss_;
-};
-
 }  // namespace
 
 // Everything processSweep needs per sweep, kept across sweeps so that a warm estimator does not allocate.
@@ -260,7 +199,7 @@ struct Estimator::Workspace {
   PointToPlaneBatchFactor points;
   ConsistencyFactor lidar_consistency{NavState{}, Matrix15d::Identity()};
   MotionPriorFactor motion_prior{Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity(), 1.0, 1.0};
-  LmInertialSink inertial;
+  LmInertialTerms inertial;
 };
 
 std::string_view solverBackendName(SolverBackend b) {

@@ -34,6 +34,8 @@ TEST(EstimatorConfigYaml, ParsesValuesAndUnits) {
   EXPECT_TRUE(c.extrinsics.T_imu_lidar.translation().isApprox(Eigen::Vector3d(1, 2, 3)));
   EXPECT_TRUE(c.extrinsics.T_imu_lidar.linear().isApprox(Eigen::Matrix3d::Identity()));
   EXPECT_EQ(parseEstimatorConfig("", "t.yaml").mode, Mode::kLidar);
+  EXPECT_EQ(parseEstimatorConfig("solver: {backend: lm}", "t.yaml").solver.backend, SolverBackend::kLm);
+  EXPECT_EQ(parseEstimatorConfig("solver: {backend: ceres}", "t.yaml").solver.backend, SolverBackend::kCeres);
 }
 
 TEST(EstimatorConfigYaml, ErrorsNameTheKey) {
@@ -41,6 +43,8 @@ TEST(EstimatorConfigYaml, ErrorsNameTheKey) {
   EXPECT_NE(errorOf("lidr: {huber_m: 1}").find("lidr: unknown key"), std::string::npos);
   EXPECT_NE(errorOf("map: {voxel_size: 1}").find("map.voxel_size: unknown key"), std::string::npos);
   EXPECT_NE(errorOf("mode: fast").find("mode: expected lidar, lio or liwo"), std::string::npos);
+  EXPECT_NE(errorOf("solver: {backend: gauss}").find("t.yaml: solver.backend: expected ceres or lm"),
+            std::string::npos);
   EXPECT_NE(errorOf("map: {max_points_per_voxel: abc}").find("map.max_points_per_voxel: expected an integer"),
             std::string::npos);
   EXPECT_NE(errorOf("preprocess: {min_range_m: 50, max_range_m: 10}").find("preprocess.max_range_m"),

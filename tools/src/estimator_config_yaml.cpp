@@ -155,7 +155,13 @@ EstimatorConfig parseEstimatorConfig(const std::string& yaml_text, const std::st
                           {"huber_m", D(li.huber_m, 0, 100)},
                           {"min_residuals", Z(li.min_residuals, 0, 1'000'000)},
                           {"reuse_plane_within_m", D(li.reuse_plane_within_m, 0, 10, false)}})},
-       {"solver", section({{"max_outer_iterations", I(so.max_outer_iterations, 1, 100)},
+       {"solver", section({{"backend",
+                            [&](const YAML::Node& n, const std::string& k) {
+                              const auto b = parseSolverBackend(n.IsScalar() ? n.Scalar() : std::string());
+                              if (!b) c.fail(k, "expected ceres or lm");
+                              so.backend = *b;
+                            }},
+                           {"max_outer_iterations", I(so.max_outer_iterations, 1, 100)},
                            {"max_solver_iterations", I(so.max_solver_iterations, 1, 1000)},
                            {"converged_translation_m", D(so.converged_translation_m, 0, 10, false)},
                            {"converged_rotation_rad", D(so.converged_rotation_rad, 0, 1, false)},

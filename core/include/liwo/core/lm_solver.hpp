@@ -23,9 +23,15 @@
 #include <cstdint>
 #include <functional>
 #include <initializer_list>
+#include <optional>
 #include <vector>
 
+#include "liwo/core/consistency_factor.hpp"
+#include "liwo/core/imu_odometer_factor.hpp"
+#include "liwo/core/inertial_terms.hpp"
 #include "liwo/core/manifold.hpp"
+#include "liwo/core/wheel_velocity_factor.hpp"
+#include "liwo/core/wheel_yaw_rate_factor.hpp"
 
 namespace liwo {
 
@@ -107,6 +113,67 @@ class LmProblem {
   std::array<std::vector<double>, 10> jac_;  // its Jacobian per parameter position, row-major rows x ambient
   std::size_t rows_capacity_ = 0;
   uint64_t growths_ = 0;
+};
+
+// The inertial/wheel terms (addInertialWheelTerms) for an LmProblem: the factor objects live here and are reset
+// per solve, the Huber losses are kept per threshold (no allocation once built). Adds to `lm` on every call.
+class LmInertialTerms final : public InertialTermSink {
+ public:
+  explicit LmInertialTerms(LmProblem& lm) : lm_(&lm) {}
+  void consistency(const NavState& prev_end, const Matrix15d& covariance) override {
+    consistency_.reset(prev_end, covariance);
+    lm_->add(&consistency_, nullptr, {LmBlock::kPb, LmBlock::kQb, LmBlock::kVb, LmBlock::kBab, LmBlock::kBgb});
+  }
+  bool imu(const PreintegratedDelta& delta, const Eigen::Vector3d& gravity_w, const Eigen::Vector3d& t_ok,
+           bool want_eta, double huber) override {
+    imu_.reset(delta, gravity_w, t_ok, want_eta);
+    lm_->add(&imu_, loss(imu_loss_, huber),
+             {LmBlock::kPb, LmBlock::kQb, LmBlock::kVb, LmBlock::kBab, LmBlock::kBgb, LmBlock::kPe, LmBlock::kQe,
+              LmBlock::kVe, LmBlock::kBae, LmBlock::kBge});
+    return imu_.usesEta();
+  }
+  void wheelVelocity(bool at_begin, double speed_mps, const Eigen::Vector3d& gyro_radps,
+                     const Eigen::Isometry3d& T_imu_wheel, double sigma_forward_mps, double sigma_lateral_mps,
+                     double huber) override {
+    WheelVelocityFactor& f = wheel_velocity_[at_begin ? 0 : 1];
+    f.reset(speed_mps, gyro_radps, T_imu_wheel, sigma_forward_mps, sigma_lateral_mps);
+    if (at_begin) {
+      lm_->add(&f, loss(wheel_loss_, huber), {LmBlock::kQb, LmBlock::kVb, LmBlock::kBgb});
+    } else {
+      lm_->add(&f, loss(wheel_loss_, huber), {LmBlock::kQe, LmBlock::kVe, LmBlock::kBge});
+    }
+  }
+  void yawRate(bool at_begin, const WheelSample& wheel, double track_width_m, const Eigen::Vector3d& gyro_radps,
+               const Eigen::Isometry3d& T_imu_wheel, double sigma_radps, double huber) override {
+    WheelYawRateFactor& f = yaw_rate_[at_begin ? 0 : 1];
+    f.reset(wheel, track_width_m, gyro_radps, T_imu_wheel, sigma_radps);
+    lm_->add(&f, loss(wheel_loss_, huber), {at_begin ? LmBlock::kBgb : LmBlock::kBge});
+  }
+
+ private:
+  struct Huber {
+    double threshold = 0.0;
+    std::optional<ceres::HuberLoss> loss;
+  };
+  static const ceres::LossFunction* loss(Huber& h, double threshold) {
+    if (!(threshold > 0.0)) return nullptr;
+    if (!h.loss || h.threshold != threshold) {
+      h.loss.emplace(threshold);
+      h.threshold = threshold;
+    }
+    return &*h.loss;
+  }
+
+  LmProblem* lm_;
+  ConsistencyFactor consistency_{NavState{}, Matrix15d::Identity()};
+  ImuOdometerFactor imu_;
+  WheelVelocityFactor wheel_velocity_[2] = {
+      {0.0, Eigen::Vector3d::Zero(), Eigen::Isometry3d::Identity(), 1.0, 1.0},
+      {0.0, Eigen::Vector3d::Zero(), Eigen::Isometry3d::Identity(), 1.0, 1.0}};
+  WheelYawRateFactor yaw_rate_[2] = {
+      {WheelSample{}, 1.0, Eigen::Vector3d::Zero(), Eigen::Isometry3d::Identity(), 1.0},
+      {WheelSample{}, 1.0, Eigen::Vector3d::Zero(), Eigen::Isometry3d::Identity(), 1.0}};
+  Huber imu_loss_, wheel_loss_;
 };
 
 // Marginal covariance of the end pose [p_e, θ_e] from the information of all free blocks (begin state and the
