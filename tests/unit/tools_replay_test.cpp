@@ -454,6 +454,90 @@ TEST_F(ReplayRecording, WheelChecksumAndCounterFaultsAreRejectedByTheWheelDecode
   (void)m;
 }
 
+WheelDecoderStats decodeWheels(const fs::path& dbc, const std::vector<Packet>& pk,
+                               std::vector<WheelSample>* samples = nullptr) {
+  WheelDecoderConfig wc;
+  wc.message_name = "WHEEL_PULSES";
+  wc.left_signal = "PULSE_RL";
+  wc.right_signal = "PULSE_RR";
+  wc.counter_signal = "COUNTER";
+  wc.checksum_signal = "CHECKSUM";
+  wc.checksum = WheelChecksumKind::LiwoSum8;
+  wc.ticks_per_rev = 96;
+  wc.left_diameter_m = wc.right_diameter_m = 0.65;
+  WheelDecoder dec(loadDbc(dbc), wc);
+  for (const Packet& q : pk) {
+    if (q.stream != Stream::Wheel) continue;
+    const auto s = dec.push(q.frame);
+    if (s && samples != nullptr) samples->push_back(*s);
+  }
+  return dec.stats();
+}
+
+TEST_F(ReplayRecording, RepeatedWheelCountersAreExactlyTheDecodersCounterRepeats) {
+  for (const uint64_t seed : {1u, 2u, 7u}) {
+    Options o = options();
+    o.faults.seed = seed;
+    o.faults.bad_wheel_counter = 0.3;  // high, so that neighbours are drawn too (they must not be damaged)
+    o.faults.bad_wheel_checksum = 0.1;
+    FaultCounts c;
+    const std::vector<Packet> pk = plan(o, &c);
+    const WheelDecoderStats st = decodeWheels(dir_ / "liwo_wheel.dbc", pk);
+    EXPECT_GT(c.wheel_bad_counter, 3u) << seed;
+    EXPECT_EQ(static_cast<uint64_t>(st.counter_repeats), c.wheel_bad_counter) << seed;
+    EXPECT_EQ(static_cast<uint64_t>(st.checksum_errors), c.wheel_bad_checksum) << seed;
+    EXPECT_EQ(st.absurd_jumps, 0) << seed;
+    // Each rejected frame between two accepted ones leaves one hole in the accepted frames' counter sequence.
+    const std::vector<Packet> clean = plan(options());
+    std::vector<bool> damaged;
+    for (size_t i = 0; i < pk.size(); ++i)
+      if (pk[i].stream == Stream::Wheel) damaged.push_back(pk[i].frame.data != clean[i].frame.data);
+    ASSERT_EQ(damaged.size(), 50u);
+    const auto first = std::find(damaged.begin(), damaged.end(), false);
+    const auto last = std::find(damaged.rbegin(), damaged.rend(), false).base();
+    EXPECT_EQ(std::count(damaged.begin(), damaged.end(), true),
+              static_cast<long>(c.wheel_bad_counter + c.wheel_bad_checksum));
+    EXPECT_EQ(st.lost_frames, std::count(first, last, true)) << seed;
+    EXPECT_EQ(st.samples + st.counter_repeats + st.checksum_errors + 1, 50) << seed;  // +1: the first frame
+  }
+  Options o = options();
+  o.faults.bad_wheel_counter = 1.5;
+  EXPECT_THROW(plan(o), std::invalid_argument);
+}
+
+TEST_F(ReplayRecording, WheelCounterWrapRollsTheCountersOverWithoutADecoderError) {
+  std::vector<WheelSample> clean_samples, wrapped_samples;
+  decodeWheels(dir_ / "liwo_wheel.dbc", plan(options()), &clean_samples);
+  Options o = options();
+  o.faults.wheel_counter_wrap_s = 0.5;
+  FaultCounts c;
+  const std::vector<Packet> pk = plan(o, &c);
+  const WheelDecoderStats st = decodeWheels(dir_ / "liwo_wheel.dbc", pk, &wrapped_samples);
+  EXPECT_EQ(c.wheel_counter_wrapped, 1u);  // both pulse counters roll over on the frame after 0.5 s
+  // The frame at 0.5 s carries the counters' maximum, the next one small values.
+  const DbcDatabase db = loadDbc(dir_ / "liwo_wheel.dbc");
+  const DbcMessage& msg = *db.message("WHEEL_PULSES");
+  std::vector<const Packet*> wheel;
+  for (const Packet& q : pk)
+    if (q.stream == Stream::Wheel) wheel.push_back(&q);
+  ASSERT_EQ(wheel.size(), 50u);
+  EXPECT_EQ(dbcExtractRaw(*msg.signal("PULSE_RL"), wheel[25]->frame), 65535);
+  EXPECT_EQ(dbcExtractRaw(*msg.signal("PULSE_RR"), wheel[25]->frame), 65535);
+  EXPECT_EQ(dbcExtractRaw(*msg.signal("COUNTER"), wheel[25]->frame), 15);
+  EXPECT_EQ(dbcExtractRaw(*msg.signal("PULSE_RL"), wheel[26]->frame), 9);
+  EXPECT_EQ(dbcExtractRaw(*msg.signal("COUNTER"), wheel[26]->frame), 0);
+  // Nothing for the decoder to object to, and the same speeds as without the shift.
+  EXPECT_EQ(st.checksum_errors + st.counter_gaps + st.counter_repeats + st.absurd_jumps, 0);
+  ASSERT_EQ(wrapped_samples.size(), clean_samples.size());
+  for (size_t i = 0; i < clean_samples.size(); ++i) {
+    EXPECT_DOUBLE_EQ(wrapped_samples[i].left_mps, clean_samples[i].left_mps) << i;
+    EXPECT_DOUBLE_EQ(wrapped_samples[i].right_mps, clean_samples[i].right_mps) << i;
+  }
+  Options late = options();
+  late.faults.wheel_counter_wrap_s = 5.0;  // after the last frame
+  EXPECT_THROW(plan(late), std::invalid_argument);
+}
+
 TEST(ReplayJitter, PercentilesOfTheHistogram) {
   JitterStats j;
   EXPECT_EQ(j.percentileUs(0.5), 0.0);

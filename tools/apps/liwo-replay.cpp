@@ -41,7 +41,7 @@ int main(int argc, char** argv) {
   rp::Options opt;
   std::string recording, only, report_json, lidar_gap, wheel_gap, clock_jump;
   bool print_config = false;
-  double duration = 0.0, counter_jump = -1.0;
+  double duration = 0.0, counter_jump = -1.0, counter_wrap = -1.0;
   int priority = 10;  // below liwod's receiver and estimator threads (70..85)
   app.add_option("--recording", recording, "recording folder (or its manifest.yaml)")->required();
   app.add_option("--rate", opt.rate, "playback speed, 0.1..10 (2 = twice as fast)")->capture_default_str();
@@ -73,7 +73,11 @@ int main(int argc, char** argv) {
   app.add_option("--bad-wheel-checksum", opt.faults.bad_wheel_checksum,
                  "fault: this fraction of wheel frames "
                  "gets a wrong checksum");
+  app.add_option("--bad-wheel-counter", opt.faults.bad_wheel_counter,
+                 "fault: this fraction of wheel frames repeats the previous frame's message counter");
   app.add_option("--wheel-counter-jump", counter_jump, "fault: from AT s on, pulse and message counters jump");
+  app.add_option("--wheel-counter-wrap", counter_wrap,
+                 "fault: pulse and message counters shifted so that they roll over at AT s");
   CLI11_PARSE(app, argc, argv);
 
   opt.recording = recording;
@@ -84,6 +88,7 @@ int main(int argc, char** argv) {
     if (!wheel_gap.empty()) opt.faults.wheel_gap = rp::parseTimeWindow(wheel_gap, "--wheel-gap");
     if (!clock_jump.empty()) rp::parseClockJump(clock_jump, opt.faults);
     if (app.count("--wheel-counter-jump") > 0) opt.faults.wheel_counter_jump_s = counter_jump;
+    if (app.count("--wheel-counter-wrap") > 0) opt.faults.wheel_counter_wrap_s = counter_wrap;
     rp::validate(opt.faults);
   } catch (const std::invalid_argument& e) {
     std::fprintf(stderr, "liwo-replay: %s\n", e.what());
@@ -189,6 +194,14 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::fputs(rp::formatReport(report).c_str(), stderr);
+  if (can) {  // the CAN socket's own view: a link that went down (ENETDOWN) is reopened, ENOBUFS is counted
+    const liwo::SocketCanStats& cs = can->stats();
+    std::fprintf(stderr, "  can %s: %lld frames sent, %lld send failures, %lld disconnects, %lld reconnects%s%s\n",
+                 opt.can_iface.c_str(), static_cast<long long>(cs.frames_tx),
+                 static_cast<long long>(cs.send_failures), static_cast<long long>(cs.disconnects),
+                 static_cast<long long>(cs.reconnects), cs.send_failures > 0 ? "; last error: " : "",
+                 cs.send_failures > 0 ? can->lastError().c_str() : "");
+  }
   if (!report_json.empty()) {
     std::ofstream out(report_json);
     out << rp::reportJson(report);

@@ -120,7 +120,8 @@ Planner::Planner(const Options& opt, const RecordingManifest& m, const std::file
       throw std::invalid_argument(
           fmt::format("--port-offset {} moves port {} out of 1..65535", opt.port_offset, port));
   const FaultPlan& f = opt.faults;
-  if (f.bad_wheel_checksum > 0.0 || f.wheel_counter_jump_s) {
+  if (f.bad_wheel_checksum > 0.0 || f.bad_wheel_counter > 0.0 || f.wheel_counter_jump_s ||
+      f.wheel_counter_wrap_s) {
     const DbcDatabase db = loadDbc(resolveInRecording(manifest_path, m.wheel.dbc));
     const DbcMessage* msg = db.message(m.wheel.message);
     if (msg == nullptr)
@@ -131,6 +132,26 @@ Planner::Planner(const Options& opt, const RecordingManifest& m, const std::file
     wheel_faults_on_ = true;
   }
   window_ = selectWindow(m, manifest_path, opt);
+  if (f.wheel_counter_wrap_s) {
+    // The frame sent first at or after the wrap time (in the first loop), as recorded.
+    const DbcDatabase db = loadDbc(resolveInRecording(manifest_path, m.wheel.dbc));
+    const DbcMessage* msg = db.message(m.wheel.message);  // exists: checked above
+    Schedule scan(m, manifest_path);
+    Event e;
+    bool found = false;
+    while (!found && scan.next(e)) {
+      if (e.stream != Stream::Wheel || e.t_ns < window_.begin_ns || e.t_ns >= window_.end_ns) continue;
+      const double t_s = 1e-9 * static_cast<double>(e.t_ns - window_.begin_ns) / opt.rate;
+      if (t_s < *f.wheel_counter_wrap_s || f.wheel_gap.contains(t_s)) continue;
+      if (e.frame.error || e.frame.rtr) continue;
+      if (msg == nullptr || e.frame.id != msg->id || e.frame.extended != msg->extended) continue;
+      wheel_faults_.setWrapAt(e.frame);
+      found = true;
+    }
+    if (!found)
+      throw std::invalid_argument(
+          fmt::format("--wheel-counter-wrap: no wheel frame is sent at or after {} s", *f.wheel_counter_wrap_s));
+  }
 }
 
 bool Planner::pullEvent(Event& e) {
@@ -342,13 +363,15 @@ std::string formatReport(const Report& r) {
   const FaultCounts& f = r.faults;
   const uint64_t faults = f.imu_dropped + f.imu_duplicated + f.imu_reordered + f.imu_corrupted + f.imu_nan +
                           f.lidar_gap_dropped + f.wheel_gap_dropped + f.clock_jumped + f.wheel_bad_checksum +
-                          f.wheel_counter_jumped;
+                          f.wheel_counter_jumped + f.wheel_bad_counter + f.wheel_counter_wrapped;
   if (faults > 0)
     s += fmt::format(
         "  faults: imu dropped {}, duplicated {}, reordered {}, bad crc {}, nan {}; lidar gap dropped {}; "
-        "wheel gap dropped {}; clock-jumped {}; wheel bad checksum {}, counter-jumped {}\n",
+        "wheel gap dropped {}; clock-jumped {}; wheel bad checksum {}, counter-jumped {}, repeated counter {}, "
+        "counter wraps {}\n",
         f.imu_dropped, f.imu_duplicated, f.imu_reordered, f.imu_corrupted, f.imu_nan, f.lidar_gap_dropped,
-        f.wheel_gap_dropped, f.clock_jumped, f.wheel_bad_checksum, f.wheel_counter_jumped);
+        f.wheel_gap_dropped, f.clock_jumped, f.wheel_bad_checksum, f.wheel_counter_jumped, f.wheel_bad_counter,
+        f.wheel_counter_wrapped);
   return s;
 }
 
@@ -376,7 +399,8 @@ std::string reportJson(const Report& r) {
   w.field("imu_reordered", f.imu_reordered).field("imu_corrupted", f.imu_corrupted).field("imu_nan", f.imu_nan);
   w.field("lidar_gap_dropped", f.lidar_gap_dropped).field("wheel_gap_dropped", f.wheel_gap_dropped);
   w.field("clock_jumped", f.clock_jumped).field("wheel_bad_checksum", f.wheel_bad_checksum);
-  w.field("wheel_counter_jumped", f.wheel_counter_jumped);
+  w.field("wheel_counter_jumped", f.wheel_counter_jumped).field("wheel_bad_counter", f.wheel_bad_counter);
+  w.field("wheel_counter_wrapped", f.wheel_counter_wrapped);
   w.endObject();
   w.endObject();
   return w.str();

@@ -53,7 +53,8 @@ int64_t wrapRaw(int64_t raw, uint32_t bits) {
 bool FaultPlan::any() const {
   return drop_imu > 0 || dup_imu > 0 || reorder_imu > 0 || corrupt_imu > 0 || nan_imu > 0 ||
          lidar_gap.duration_s > 0 || wheel_gap.duration_s > 0 || clock_sensor != ClockSensor::None ||
-         bad_wheel_checksum > 0 || wheel_counter_jump_s.has_value();
+         bad_wheel_checksum > 0 || bad_wheel_counter > 0 || wheel_counter_jump_s.has_value() ||
+         wheel_counter_wrap_s.has_value();
 }
 
 TimeWindow parseTimeWindow(const std::string& text, const std::string& option) {
@@ -89,11 +90,14 @@ void validate(const FaultPlan& p) {
   checkProbability(p.corrupt_imu, "--corrupt-imu");
   checkProbability(p.nan_imu, "--nan-imu");
   checkProbability(p.bad_wheel_checksum, "--bad-wheel-checksum");
+  checkProbability(p.bad_wheel_counter, "--bad-wheel-counter");
   if (p.drop_imu + p.dup_imu + p.reorder_imu + p.corrupt_imu + p.nan_imu > 1.0 + 1e-12)
     throw std::invalid_argument(
         "IMU fault probabilities (--drop/--dup/--reorder/--corrupt/--nan-imu) sum above 1");
   if (p.wheel_counter_jump_s && *p.wheel_counter_jump_s < 0.0)
     throw std::invalid_argument("--wheel-counter-jump: AT must be >= 0");
+  if (p.wheel_counter_wrap_s && *p.wheel_counter_wrap_s < 0.0)
+    throw std::invalid_argument("--wheel-counter-wrap: AT must be >= 0");
 }
 
 uint64_t FaultRandom::next() {
@@ -147,6 +151,28 @@ WheelFaults::WheelFaults(const FaultPlan& plan, const DbcMessage& message, const
   if (plan.wheel_counter_jump_s && !counter_ && !(pulse && left_ && right_))
     throw std::invalid_argument("--wheel-counter-jump: the wheel message " + message.name +
                                 " has neither a message counter nor pulse counters");
+  if (plan.bad_wheel_counter > 0.0 && !counter_)
+    throw std::invalid_argument("--bad-wheel-counter: the recording's wheel message " + message.name +
+                                " has no message counter signal");
+  if (plan.wheel_counter_wrap_s && !(pulse && left_ && right_))
+    throw std::invalid_argument("--wheel-counter-wrap: the wheel message " + message.name +
+                                " carries no pulse counters");
+}
+
+void WheelFaults::setWrapAt(const CanFrame& at) {
+  if (!(pulse_ && left_ && right_)) throw std::invalid_argument("--wheel-counter-wrap: no pulse counters");
+  // Offset = (max - raw at the wrap frame) modulo the range: that frame then carries the maximum.
+  const auto offset = [&](const std::optional<DbcSignal>& s) -> int64_t {
+    if (!s) return 0;
+    const auto raw = dbcExtractRaw(*s, at);
+    if (!raw) return 0;
+    const int64_t max = s->bit_length >= 63 ? 0 : (int64_t{1} << s->bit_length) - 1;
+    return wrapRaw(max - *raw, s->bit_length);
+  };
+  wrap_left_ = offset(left_);
+  wrap_right_ = offset(right_);
+  wrap_counter_ = offset(counter_);
+  wrap_on_ = true;
 }
 
 void WheelFaults::refreshChecksum(CanFrame& f) const {
@@ -155,14 +181,24 @@ void WheelFaults::refreshChecksum(CanFrame& f) const {
 
 void WheelFaults::apply(CanFrame& f, double t_s, FaultRandom& rng, FaultCounts& counts) {
   if (f.error || f.rtr || f.id != id_ || f.extended != extended_) return;
+  const auto shift = [&](const std::optional<DbcSignal>& s, int64_t by) {
+    if (!s || by == 0) return;
+    if (const auto raw = dbcExtractRaw(*s, f)) dbcInsertRaw(*s, wrapRaw(*raw + by, s->bit_length), f);
+  };
   bool changed = false;
+  if (wrap_on_) {
+    shift(left_, wrap_left_);
+    shift(right_, wrap_right_);
+    shift(counter_, wrap_counter_);
+    changed = true;
+  }
   if (plan_.wheel_counter_jump_s && t_s >= *plan_.wheel_counter_jump_s) {
     // Half the range: the decoder cannot take it for ordinary motion (an ECU reset / corrupted counter).
+    bool jumped = false;
     const auto jump = [&](const std::optional<DbcSignal>& s) {
-      if (!s) return;
-      if (const auto raw = dbcExtractRaw(*s, f)) {
-        dbcInsertRaw(*s, wrapRaw(*raw + (int64_t{1} << (s->bit_length - 1)), s->bit_length), f);
-        changed = true;
+      if (s && dbcExtractRaw(*s, f)) {
+        shift(s, int64_t{1} << (s->bit_length - 1));
+        jumped = true;
       }
     };
     if (pulse_) {
@@ -170,20 +206,40 @@ void WheelFaults::apply(CanFrame& f, double t_s, FaultRandom& rng, FaultCounts& 
       jump(right_);
     }
     jump(counter_);
-    if (changed) {
-      ++counts.wheel_counter_jumped;
-      refreshChecksum(f);
-    }
+    if (jumped) ++counts.wheel_counter_jumped;
+    changed = changed || jumped;
   }
+  if (changed) refreshChecksum(f);
+  bool damaged = false;
   if (plan_.bad_wheel_checksum > 0.0 && checksum_) {
     const bool bad = rng.uniform() < plan_.bad_wheel_checksum;  // one draw per frame, hit or not
     if (bad) {
       if (const auto raw = dbcExtractRaw(*checksum_, f)) {
         dbcInsertRaw(*checksum_, wrapRaw(*raw + 1, checksum_->bit_length), f);
         ++counts.wheel_bad_checksum;
+        damaged = true;
       }
     }
   }
+  if (plan_.bad_wheel_counter > 0.0 && counter_) {
+    const bool bad = rng.uniform() < plan_.bad_wheel_counter;  // one draw per frame, hit or not
+    // The decoder's reference is the last frame it accepted: that must be the last frame sent.
+    if (bad && !damaged && have_last_ && !last_damaged_) {
+      dbcInsertRaw(*counter_, last_counter_, f);
+      refreshChecksum(f);  // only the counter is wrong
+      ++counts.wheel_bad_counter;
+      damaged = true;
+    }
+  }
+  if (wrap_on_ && pulse_) {  // a pulse counter that went down on the wire rolled over
+    const int64_t l = dbcExtractRaw(*left_, f).value_or(0), r = dbcExtractRaw(*right_, f).value_or(0);
+    if (have_last_ && (l < last_left_ || r < last_right_)) ++counts.wheel_counter_wrapped;
+    last_left_ = l;
+    last_right_ = r;
+  }
+  if (counter_) last_counter_ = dbcExtractRaw(*counter_, f).value_or(0);
+  have_last_ = true;
+  last_damaged_ = damaged;
 }
 
 }  // namespace liwo::replay

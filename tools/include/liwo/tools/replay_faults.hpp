@@ -1,6 +1,7 @@
 #pragma once
 // Fault injection for liwo-replay (issue #8): random IMU datagram loss, duplication, reordering, bad CRCs and
-// NaNs; LiDAR and wheel silences; a sensor clock jump; bad wheel checksums and a wheel counter jump. Every
+// NaNs; LiDAR and wheel silences; a sensor clock jump; bad wheel checksums, repeated wheel message counters, a
+// wheel counter jump and a wheel counter wrap. Every
 // random choice comes from --seed, so the same plan on the same recording injects exactly the same faults.
 #include <cstdint>
 #include <optional>
@@ -27,7 +28,9 @@ struct FaultPlan {
   ClockSensor clock_sensor = ClockSensor::None;
   double clock_at_s = 0.0, clock_delta_s = 0.0;
   double bad_wheel_checksum = 0.0;             // per wheel frame
+  double bad_wheel_counter = 0.0;              // per wheel frame: the message counter repeats the last one sent
   std::optional<double> wheel_counter_jump_s;  // from then on: pulse and message counters jump
+  std::optional<double> wheel_counter_wrap_s;  // counters shifted from the start so they wrap at this time
   bool any() const;
 };
 
@@ -43,6 +46,9 @@ struct FaultCounts {
   uint64_t lidar_gap_dropped = 0, wheel_gap_dropped = 0;  // packets/frames not sent inside the gaps
   uint64_t clock_jumped = 0;                              // packets sent with the shifted clock
   uint64_t wheel_bad_checksum = 0, wheel_counter_jumped = 0;
+  uint64_t wheel_bad_counter = 0;  // frames sent with the previous frame's message counter
+  uint64_t wheel_counter_wrapped =
+      0;  // frames on which a shifted pulse counter rolled over (--wheel-counter-wrap)
 };
 
 enum class ImuFault { None, Drop, Duplicate, Reorder, Corrupt, Nan };
@@ -72,11 +78,22 @@ class WheelFaults {
   // Throws std::invalid_argument when the plan needs a signal the message lacks (checksum, counters).
   WheelFaults(const FaultPlan& plan, const DbcMessage& message, const std::string& left, const std::string& right,
               const std::string& counter, const std::string& checksum, bool liwo_sum8, bool pulse);
-  // Applies the checksum and counter-jump faults to a frame sent at t_s; counts them.
+  // --wheel-counter-wrap: `at` is the frame sent first at or after the wrap time, as recorded. From then on
+  // every frame's pulse counters and message counter are shifted so that this frame carries their maximum
+  // (the next frames roll over to 0). Throws std::invalid_argument without pulse counters.
+  void setWrapAt(const CanFrame& at);
+  // Applies the counter wrap and jump, then the checksum and counter faults, to a frame sent at t_s; counts
+  // them. Call it for every frame that is sent, in order (a repeated counter copies the last frame sent). A
+  // repeated counter is only put on a frame whose checksum is left intact and whose predecessor was sent
+  // undamaged, so the wheel decoder sees each one as exactly one counter repeat.
   void apply(CanFrame& f, double t_s, FaultRandom& rng, FaultCounts& counts);
 
  private:
   void refreshChecksum(CanFrame& f) const;
+  int64_t wrap_left_ = 0, wrap_right_ = 0, wrap_counter_ = 0;  // added to the raw counters (modulo their range)
+  bool wrap_on_ = false;
+  bool have_last_ = false, last_damaged_ = false;
+  int64_t last_counter_ = 0, last_left_ = 0, last_right_ = 0;  // of the last frame sent
   FaultPlan plan_;
   uint32_t id_ = 0;
   bool extended_ = false;
