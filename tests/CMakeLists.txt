@@ -105,3 +105,6 @@ endif()
 if(TEST vm.liwod_e2e_test)
   set_tests_properties(vm.liwod_e2e_test PROPERTIES LABELS "vm;e2e")
 endif()
+if(TEST vm.liwod_can_faults_test)  # the same chain three times (CAN faults): e2e too
+  set_tests_properties(vm.liwod_can_faults_test PROPERTIES LABELS "vm;e2e")
+endif()

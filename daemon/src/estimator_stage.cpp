@@ -164,6 +164,33 @@ void EstimatorStage::processSweep(const Sweep& sweep, EstimatorOutput& out) {
   consecutive_rejections_ = 0;
   state_ = fromCore(r.status);
   const NavState& end = r.state.end;
+  if (cfg_.mode == Mode::kLiwo) {
+    // Wheel frames stopped (CAN silent, bus-off): the core optimised this sweep with IMU and LiDAR only. Judged
+    // by the newest wheel sample at or before the sweep's end, not the newest one: a sweep processed late (the
+    // estimator behind) may already have the samples after the silence, which do not cover it.
+    const WheelSample* before = nullptr;
+    for (const WheelSample& w : wheel_since_end_) {
+      if (w.t_ns > end.t_ns) break;
+      before = &w;
+    }
+    const int64_t silent_ns = before != nullptr ? end.t_ns - before->t_ns : INT64_MAX;
+    const bool fallback = silent_ns > kWheelSilentNs;
+    if (fallback) {
+      ++wheel_fallback_sweeps_;
+      char note[128];
+      if (before != nullptr)
+        std::snprintf(note, sizeof note, "no wheel data for %.1f s: lio fallback (%llu sweeps without wheels)",
+                      static_cast<double>(silent_ns) * 1e-9,
+                      static_cast<unsigned long long>(wheel_fallback_sweeps_));
+      else
+        std::snprintf(note, sizeof note, "no wheel data yet: lio fallback (%llu sweeps without wheels)",
+                      static_cast<unsigned long long>(wheel_fallback_sweeps_));
+      wheel_note_ = note;
+    } else if (wheel_fallback_) {
+      wheel_note_.clear();
+    }
+    wheel_fallback_ = fallback;
+  }
   last_end_ = end;
   if (carry_) {
     // First end state after a restart: continue the output frame from the last pose before it.
@@ -334,6 +361,10 @@ EstimatorOutput EstimatorStage::operator()(const EstimatorInput& in) {
   }
   out.poses = poses_;
   out.state = state_;
+  if (wheel_fallback_ && have_end_) {  // said on every call while it lasts (the pipeline keeps the newest)
+    if (out.state == EstimatorState::kTracking) out.state = EstimatorState::kDegraded;
+    out.message = out.message.empty() ? wheel_note_ : wheel_note_ + "; " + out.message;
+  }
   if (!reset_note_.empty() && state_ == EstimatorState::kInitialising)
     out.message = out.message.empty() ? reset_note_ : reset_note_ + "; " + out.message;
   else

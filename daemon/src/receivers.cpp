@@ -487,6 +487,17 @@ void WheelReceiver::run(std::stop_token st, SampleInlet<WheelSample>& inlet) {
       if (impl_->log_error()) spdlog::error("can receiver: {}", e.what());
     }
   }
+  // Every decoder and socket counter once at stop: the warnings above are rate-limited, and the status topic's
+  // wheel "rejected" sums these reasons (plus the samples dropped before the IMU clock was known).
+  const WheelDecoderStats& d = impl_->decoder.stats();
+  const SocketCanStats& c = impl_->can.stats();
+  spdlog::info(
+      "can {}: wheel decoder: frames {} samples {} checksum_errors {} counter_repeats {} counter_gaps {} "
+      "lost_frames {} absurd_jumps {} gaps_restarted {} time_backwards {} short_frames {} no_clock {}; socket: "
+      "frames_rx {} rx_dropped {} error_frames {} bus_off {} read_errors {} disconnects {} reconnects {}",
+      impl_->iface, d.frames, d.samples, d.checksum_errors, d.counter_repeats, d.counter_gaps, d.lost_frames,
+      d.absurd_jumps, d.gaps_restarted, d.time_backwards, d.short_frames, impl_->log_no_clock.n, c.frames_rx,
+      c.rx_dropped, c.error_frames, c.bus_off, c.read_errors, c.disconnects, c.reconnects);
 }
 
 }  // namespace liwo::daemon

@@ -114,6 +114,7 @@ SocketCan::SocketCan(SocketCan&& o) noexcept
     : config_(std::move(o.config_)),
       fd_(std::exchange(o.fd_, -1)),
       next_reconnect_ns_(o.next_reconnect_ns_),
+      rxq_ovfl_seen_(o.rxq_ovfl_seen_),
       stats_(o.stats_),
       last_error_(std::move(o.last_error_)) {}
 
@@ -123,6 +124,7 @@ SocketCan& SocketCan::operator=(SocketCan&& o) noexcept {
     config_ = std::move(o.config_);
     fd_ = std::exchange(o.fd_, -1);
     next_reconnect_ns_ = o.next_reconnect_ns_;
+    rxq_ovfl_seen_ = o.rxq_ovfl_seen_;
     stats_ = o.stats_;
     last_error_ = std::move(o.last_error_);
   }
@@ -184,6 +186,8 @@ int SocketCan::openSocket(std::string* why, int* err) const {
   if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_RECV_OWN_MSGS, &own, sizeof own) < 0)
     return fail(fd, errno, "setting CAN_RAW_RECV_OWN_MSGS failed");
   // Nanosecond stamps where the kernel offers them, else microseconds.
+  // The kernel's count of frames dropped on this socket (full receive buffer), with each frame; best effort.
+  (void)::setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on);
   if (::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on) < 0 &&
       ::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMP, &on, sizeof on) < 0)
     return fail(fd, errno, "enabling SO_TIMESTAMP failed");
@@ -212,6 +216,7 @@ bool SocketCan::tryReconnect() {
     return false;
   }
   ++stats_.reconnects;
+  rxq_ovfl_seen_ = 0;  // a new socket counts from 0
   return true;
 }
 
@@ -237,7 +242,8 @@ CanReadStatus SocketCan::read(CanFrame& out, int timeout_ms) {
     return CanReadStatus::Error;
   }
   canfd_frame kf{};
-  alignas(cmsghdr) char control[CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(timeval))];
+  alignas(cmsghdr) char
+      control[CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(timeval)) + CMSG_SPACE(sizeof(uint32_t))];
   iovec iov{&kf, sizeof kf};
   msghdr msg{};
   msg.msg_iov = &iov;
@@ -264,7 +270,12 @@ CanReadStatus SocketCan::read(CanFrame& out, int timeout_ms) {
   f.t_ns = 0;
   for (cmsghdr* c = CMSG_FIRSTHDR(&msg); c != nullptr; c = CMSG_NXTHDR(&msg, c)) {
     if (c->cmsg_level != SOL_SOCKET) continue;
-    if (c->cmsg_type == SCM_TIMESTAMPNS) {
+    if (c->cmsg_type == SO_RXQ_OVFL) {
+      uint32_t drops = 0;
+      std::memcpy(&drops, CMSG_DATA(c), sizeof drops);
+      stats_.rx_dropped += static_cast<uint32_t>(drops - rxq_ovfl_seen_);  // modulo 2^32
+      rxq_ovfl_seen_ = drops;
+    } else if (c->cmsg_type == SCM_TIMESTAMPNS) {
       timespec ts{};
       std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
       f.t_ns = static_cast<int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;

@@ -152,6 +152,68 @@ TEST_F(DaemonEstimatorStageTest, PosesFollowTheGroundTruthAtImuRate) {
       sweeps, ate.trans_m.rmse, rmse, worst_m, poses.size(), max_gap_s * 1e3, max_step_m);
 }
 
+// Wheel frames stop for 3 s in liwo mode (CAN silent, bus-off): every sweep is still published (the core finds no
+// wheel sample near the sweep and optimises it with IMU and LiDAR only), the stage says "lio fallback" and
+// counts exactly the sweeps that ended more than kWheelSilentNs after the newest wheel sample, state degraded
+// while it lasts, tracking again once the wheels are back; the accuracy stays that of lio/liwo.
+TEST_F(DaemonEstimatorStageTest, WheelSilenceIsALioFallbackSaidCountedAndLeft) {
+  RecordingReader rec(dir_);
+  EstimatorStage stage(stageConfig(rec, Mode::kLiwo));
+  const auto& imu = rec.imu();
+  const auto& wheel = rec.wheel();
+  ASSERT_FALSE(wheel.empty());
+  const int64_t t0 = imu.front().t_ns;
+  const int64_t gap_begin = t0 + 4'000'000'000, gap_end = t0 + 7'000'000'000;
+  size_t next_imu = 0, next_wheel = 0, sweeps_after_init = 0, published = 0, expected_fallback = 0;
+  size_t degraded_in_gap = 0, said_in_gap = 0, tracking_after = 0, sweeps_after = 0;
+  std::optional<int64_t> newest_wheel;
+  eval::Trajectory odom;
+  Sweep sweep;
+  while (rec.nextSweep(sweep)) {
+    std::vector<WheelSample> wheels;
+    while (next_wheel < wheel.size() && wheel[next_wheel].t_ns <= sweep.t_end_ns) {
+      const WheelSample& w = wheel[next_wheel++];
+      if (w.t_ns >= gap_begin && w.t_ns < gap_end) continue;  // never received
+      wheels.push_back(w);
+      newest_wheel = w.t_ns;
+    }
+    while (next_imu < imu.size() && imu[next_imu].t_ns < sweep.t_end_ns)
+      stage({nullptr, {&imu[next_imu++], 1}, {}});
+    const std::span<const ImuSample> covering =
+        next_imu < imu.size() ? std::span<const ImuSample>(&imu[next_imu++], 1) : std::span<const ImuSample>();
+    const EstimatorOutput out = stage({&sweep, covering, wheels});
+    if (out.reject_reason == SweepRejectReason::kWaitingForInit) continue;
+    ++sweeps_after_init;
+    if (!out.odometry) continue;
+    ++published;
+    odom.push_back(stamped(*out.odometry));
+    const bool silent = !newest_wheel || sweep.t_end_ns - *newest_wheel > EstimatorStage::kWheelSilentNs;
+    expected_fallback += silent;
+    if (silent) {
+      degraded_in_gap += out.state == EstimatorState::kDegraded;
+      said_in_gap += out.message.find("lio fallback") != std::string::npos;
+    } else if (sweep.t_end_ns > gap_end + 300'000'000) {
+      ++sweeps_after;
+      tracking_after += out.state == EstimatorState::kTracking;
+      EXPECT_EQ(out.message.find("lio fallback"), std::string::npos) << "still said after the wheels returned";
+    }
+  }
+  EXPECT_EQ(published, sweeps_after_init) << "a sweep without wheels was not published";
+  EXPECT_GE(expected_fallback, 25u);  // 3 s of sweeps less the first 0.2 s
+  EXPECT_LE(expected_fallback, 30u);
+  EXPECT_EQ(stage.wheelFallbackSweeps(), expected_fallback);
+  EXPECT_EQ(degraded_in_gap, expected_fallback);
+  EXPECT_EQ(said_in_gap, expected_fallback);
+  EXPECT_GT(sweeps_after, 20u);
+  EXPECT_GE(tracking_after + 2, sweeps_after);  // tracking again (the core may call a sweep or two degraded)
+  const eval::Trajectory gt = eval::readTum(dir_ / "ground_truth.tum");
+  const eval::Association pairs = eval::associate(gt, odom, 0.02);
+  const double ate = eval::computeAte(pairs.gt, pairs.est, eval::AlignMode::kSE3).trans_m.rmse;
+  EXPECT_LT(ate, 0.05);
+  std::printf("liwo with the wheels silent 4..7 s: %zu sweeps published, %zu without wheels, ATE %.4f m\n",
+              published, expected_fallback, ate);
+}
+
 // A sensor clock jump (+-1 h, as after a GPS/PTP re-sync) halfway through the drive: the stage restarts the
 // estimator on the new time base instead of integrating across the jump (a wild pose) or refusing every later
 // sample (odometry stopped for good). Until the fresh estimator is initialised nothing is published, and nothing

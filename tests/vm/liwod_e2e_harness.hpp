@@ -173,6 +173,9 @@ struct StatusMsg {
   uint64_t sweeps_processed = 0, sweeps_dropped = 0, sweeps_rejected = 0, deadline_misses = 0;
   uint64_t late_inputs = 0, imu_overflows = 0, wheel_overflows = 0;
   std::map<std::string, uint64_t> received;  // per sensor (lidar, imu, wheel): samples that reached liwod
+  std::map<std::string, uint64_t> sensor_rejected, sensor_lost;  // per sensor: refused by the driver, lost
+  std::map<std::string, double> rate_hz;                         // per sensor, over the last period
+  int state = 0;                                                 // liwo_msg_EstimatorState
   std::map<std::string, uint64_t> rejections;
   std::string mode, message;
   int64_t stamp_ns = 0;
@@ -221,6 +224,10 @@ class DdsCollector {
     std::lock_guard lock(mu_);
     return status_;
   }
+  std::vector<StatusMsg> statusHistory() const {  // every report received, in order
+    std::lock_guard lock(mu_);
+    return history_;
+  }
 
  private:
   dds_entity_t makeReader(daemon::TopicKind kind, const std::string& name) {
@@ -263,7 +270,10 @@ class DdsCollector {
       if (ns > 0) {
         std::lock_guard lock(mu_);
         for (dds_return_t i = 0; i < ns; ++i)
-          if (st_infos[i].valid_data) status_ = convert(*static_cast<const liwo_msg_Status*>(st_samples[i]));
+          if (st_infos[i].valid_data) {
+            status_ = convert(*static_cast<const liwo_msg_Status*>(st_samples[i]));
+            history_.push_back(*status_);
+          }
         dds_return_loan(status_reader_, st_samples, ns);
       }
       if (n <= 0 && ns <= 0) dds_waitset_wait(waitset_, nullptr, 0, DDS_MSECS(50));
@@ -280,8 +290,14 @@ class DdsCollector {
     s.late_inputs = m.late_inputs;
     s.imu_overflows = m.imu_overflows;
     s.wheel_overflows = m.wheel_overflows;
-    for (uint32_t i = 0; i < m.sensors._length; ++i)
-      s.received[m.sensors._buffer[i].name] = m.sensors._buffer[i].received;
+    for (uint32_t i = 0; i < m.sensors._length; ++i) {
+      const auto& sr = m.sensors._buffer[i];
+      s.received[sr.name] = sr.received;
+      s.sensor_rejected[sr.name] = sr.rejected;
+      s.sensor_lost[sr.name] = sr.lost;
+      s.rate_hz[sr.name] = sr.rate_hz;
+    }
+    s.state = static_cast<int>(m.state);
     for (uint32_t i = 0; i < m.rejections._length; ++i)
       s.rejections[m.rejections._buffer[i].reason] = m.rejections._buffer[i].count;
     s.mode = m.mode;
@@ -293,6 +309,7 @@ class DdsCollector {
   mutable std::mutex mu_;
   std::vector<OdomMsg> odom_;
   std::optional<StatusMsg> status_;
+  std::vector<StatusMsg> history_;
   std::atomic<bool> stop_{false};
   std::thread thread_;
 };
@@ -416,11 +433,16 @@ struct ChainOptions {
   DaemonSettings daemon;                 // latency_csv filled in by runChain
   std::vector<std::string> replay_args;  // e.g. {"--only", "lidar,imu"} or {"--can-iface", "vcan0"}
   std::chrono::seconds replay_timeout{120};
+  // Shell commands run while the replay plays, each at its time (s after the replay started), e.g. {4.0, "ip
+  // link set vcan0 down"}; a command that fails makes runChain throw.
+  std::vector<std::pair<double, std::string>> during_replay;
 };
 
 struct ChainResult {
   std::vector<OdomMsg> odometry;
-  std::optional<StatusMsg> status;  // the last report before SIGTERM
+  std::optional<StatusMsg> status;        // the last report before SIGTERM
+  std::vector<StatusMsg> status_history;  // every report while the replay ran (not the idle ones after it)
+  std::vector<double> command_at_s;       // when each during_replay command actually ran
   std::vector<LatencyRow> rows;
   std::optional<int> liwod_status;  // waitpid status after SIGTERM
   double stop_s = 0.0;              // SIGTERM -> exit
@@ -469,7 +491,22 @@ inline ChainResult runChain(ChainOptions o) {
   replay.insert(replay.end(), o.replay_args.begin(), o.replay_args.end());
   {
     Child c(replay, r.replay_log);
-    const auto st = c.wait(o.replay_timeout);
+    const auto t_replay = std::chrono::steady_clock::now();
+    std::optional<int> st;
+    size_t next_cmd = 0;
+    while (true) {
+      st = c.wait(20ms);
+      const double t_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_replay).count();
+      if (st || t_s > static_cast<double>(o.replay_timeout.count())) break;
+      if (next_cmd < o.during_replay.size() && t_s >= o.during_replay[next_cmd].first) {
+        const std::string& cmd = o.during_replay[next_cmd++].second;
+        r.command_at_s.push_back(t_s);
+        if (std::system((cmd + " >/dev/null 2>&1").c_str()) != 0) throw std::runtime_error("'" + cmd + "' failed");
+      }
+    }
+    if (next_cmd < o.during_replay.size())
+      throw std::runtime_error("the replay ended before '" + o.during_replay[next_cmd].second + "' was due");
+    r.status_history = dds.statusHistory();
     r.replay_output = readText(r.replay_log);
     if (!st || !WIFEXITED(*st) || WEXITSTATUS(*st) != 0)
       throw std::runtime_error("liwo-replay failed (" + describeStatus(st) + ")\n" + tail(r.replay_log));

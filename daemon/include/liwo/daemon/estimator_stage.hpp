@@ -35,6 +35,9 @@ class EstimatorStage {
   static constexpr int64_t kGapOdometryAfterNs = 500'000'000;
   static constexpr int64_t kGapOdometryPeriodNs = 100'000'000;
   static constexpr int64_t kGapOdometryMaxNs = 10'000'000'000;
+  // liwo mode: a sweep whose end is more than this past the newest wheel sample was optimised without wheel
+  // terms (the core finds no wheel sample near it): a lio fallback, state degraded and said until wheels return.
+  static constexpr int64_t kWheelSilentNs = 200'000'000;
   // Uncertainty of the tracked biases (1 sigma) for that growth: a tracked MEMS IMU's residual bias error.
   static constexpr double kBiasSigmaAccMps2 = 0.02;
   static constexpr double kBiasSigmaGyroRadps = 1e-3;
@@ -48,6 +51,7 @@ class EstimatorStage {
 
   const Estimator& estimator() const { return *est_; }
   uint64_t clockResets() const { return clock_resets_; }
+  uint64_t wheelFallbackSweeps() const { return wheel_fallback_sweeps_; }  // liwo sweeps without wheel data
   EstimatorState state() const { return state_; }
 
  private:
@@ -88,6 +92,9 @@ class EstimatorStage {
   std::vector<WheelSample> wheel_since_end_;  // wheel samples from just before the last end state on
   std::optional<WheelSample> last_wheel_;     // newest finite wheel sample
   bool wheel_slipping_ = false;               // the last sweep's slip verdict: then the wheels are not used
+  bool wheel_fallback_ = false;               // liwo: the last sweep had no wheel data (lio fallback)
+  uint64_t wheel_fallback_sweeps_ = 0;        // such sweeps since start
+  std::string wheel_note_;
   ClockTrack imu_clock_, sweep_clock_;
   uint64_t clock_resets_ = 0;
   // Output frame <- estimator frame: identity until a restart; then chosen at the fresh estimator's first end

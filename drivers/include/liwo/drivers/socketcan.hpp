@@ -33,6 +33,7 @@ struct SocketCanStats {
           bus_errors = 0;
   int64_t send_failures = 0, read_errors = 0, truncated = 0, missing_timestamps = 0;
   int64_t disconnects = 0, reconnects = 0, reconnect_attempts = 0;
+  int64_t rx_dropped = 0;  // frames the kernel dropped for us (receive buffer full; SO_RXQ_OVFL), all sockets
 };
 
 enum class CanReadStatus { Frame, ErrorFrame, Timeout, Disconnected, Error };
@@ -88,6 +89,7 @@ class SocketCan {
   SocketCanConfig config_;
   int fd_ = -1;
   int64_t next_reconnect_ns_ = 0;
+  uint32_t rxq_ovfl_seen_ = 0;  // the current socket's SO_RXQ_OVFL count already in stats_.rx_dropped
   SocketCanStats stats_;
   std::string last_error_;
 };
