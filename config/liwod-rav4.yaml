@@ -60,6 +60,7 @@ threads:
   imu_rx: {priority: 85, cpus: [1]}
   can_rx: {priority: 85, cpus: [1]}
   estimator: {priority: 70, cpus: [1]}
+  publisher: {priority: 75, cpus: [1]}  # DDS writes: above the estimator, so odometry goes out at once
 
 logging:
   level: info

@@ -52,6 +52,7 @@ threads:
   lidar_rx: {priority: 80, cpus: [1]}
   imu_rx: {priority: 85, cpus: [1]}
   estimator: {priority: 70, cpus: [1]}
+  publisher: {priority: 75, cpus: [1]}  # DDS writes: above the estimator, so odometry goes out at once
 
 logging:
   level: info

@@ -1,5 +1,7 @@
-// Pipeline threads. The estimator loop is the heartbeat of the daemon: it feeds the systemd watchdog, sends
-// READY=1 once the sensors are seen and makes the status report, so all of that stops if it gets stuck.
+// Pipeline threads. The estimator loop is the heartbeat of the daemon: it feeds the systemd watchdog (while the
+// publisher thread turns too) and sends READY=1 once the sensors are seen, so a stuck estimator or publisher gets
+// the service restarted. The publisher thread writes to DDS, accounts each sweep (latency, CSV row) and makes the
+// status report: DDS's own allocations and the report's strings stay off the estimator thread.
 #include <spdlog/spdlog.h>
 #include <time.h>
 
@@ -45,7 +47,8 @@ Pipeline::Pipeline(const Config& cfg, PipelineSlots slots, Notifier& notifier, P
           SampleInlet<ImuSample>(imu_q_, counters_.imu_received, counters_.imu_overflows, counters_.imu_rejected,
                                  "IMU", &counters_.imu_lost, &counters_.imu_clock_jumps),
           SampleInlet<WheelSample>(wheel_q_, counters_.wheel_received, counters_.wheel_overflows,
-                                   counters_.wheel_rejected, "wheel", &counters_.wheel_lost)} {}
+                                   counters_.wheel_rejected, "wheel", &counters_.wheel_lost)},
+      publish_q_(opt.publish_capacity) {}
 
 Pipeline::~Pipeline() {
   stop();
@@ -78,7 +81,10 @@ bool Pipeline::start() {
       body(st);
     });
   };
+  estimator_done_.store(false);
+  publisher_alive_ns_.store(monotonicNs());
   launch("estimator", [this](std::stop_token st) { estimatorLoop(st); });
+  launch("publisher", [this](std::stop_token st) { publisherLoop(st); });
   launch("lidar_rx", [this](std::stop_token st) { slots_.lidar(st, inlets_.lidar); });
   if (cfg_.mode != Mode::kLidar) launch("imu_rx", [this](std::stop_token st) { slots_.imu(st, inlets_.imu); });
   if (cfg_.mode == Mode::kLiwo) launch("can_rx", [this](std::stop_token st) { slots_.wheel(st, inlets_.wheel); });
@@ -134,7 +140,27 @@ double msBetween(int64_t from_ns, int64_t to_ns) {
 
 }  // namespace
 
-// One estimator call with everything buffered; a sweep call also gets its stamps, counters and CSV row.
+void Pipeline::enqueue(const PublishItem& item) {
+  if (publish_q_.push(item)) return;
+  // Sized for seconds of poses: full means the publisher is stuck (the watchdog stops being fed, too).
+  const uint64_t n = counters_.publish_overflows.fetch_add(1, std::memory_order_relaxed) + 1;
+  if (n == 1 || n % 1000 == 0) spdlog::error("publisher queue full: {} items lost so far (publisher stalled?)", n);
+}
+
+void Pipeline::sendState(EstimatorState state, const std::string& message) {
+  if (state_sent_ && state == sent_state_ && message == sent_message_) return;
+  state_sent_ = true;
+  sent_state_ = state;
+  sent_message_ = message;  // allocates only when the note changes: an event, not steady state
+  item_.kind = PublishItem::Kind::kState;
+  item_.state = state;
+  const size_t n = std::min(message.size(), item_.message.size() - 1);
+  std::copy_n(message.data(), n, item_.message.data());
+  item_.message[n] = '\0';
+  enqueue(item_);
+}
+
+// One estimator call with everything buffered; its poses, odometry and (for a sweep) stamps go to the publisher.
 void Pipeline::runEstimator(SweepSlot* slot, int64_t dequeued_ns, bool late) {
   StageStamps st;
   if (slot != nullptr) {
@@ -153,45 +179,75 @@ void Pipeline::runEstimator(SweepSlot* slot, int64_t dequeued_ns, bool late) {
   const EstimatorOutput out = slots_.estimator({slot ? &slot->sweep : nullptr, imu_buf_, wheel_buf_});
   imu_buf_.clear();
   wheel_buf_.clear();
-  state_ = out.state;
-  estimator_message_ = out.message;
-  for (const OdometryOut& pose : out.poses) {
-    if (!slots_.publish_pose) break;
-    if (slots_.publish_pose(pose))
-      Counters::bump(counters_.poses_published);
-    else
-      Counters::bump(counters_.publish_errors);
+  sendState(out.state, out.message);
+  if (slots_.publish_pose) {
+    item_.kind = PublishItem::Kind::kPose;
+    for (const OdometryOut& pose : out.poses) {
+      item_.odom = pose;
+      enqueue(item_);
+    }
   }
   if (slot == nullptr) {
-    if (out.odometry && !slots_.publish(*out.odometry)) Counters::bump(counters_.publish_errors);
+    if (out.odometry) {
+      item_.kind = PublishItem::Kind::kOdometry;
+      item_.odom = *out.odometry;
+      enqueue(item_);
+    }
     return;
   }
-  if (out.odometry) {
-    if (!slots_.publish(*out.odometry)) Counters::bump(counters_.publish_errors);
-    st.published_ns = monotonicNs();
-  }
   st.cpu_ns = threadCpuNs() - cpu0;
-  finishSweep(st, out);
+  item_.kind = PublishItem::Kind::kSweep;
+  item_.stamps = st;
+  item_.has_odometry = out.odometry.has_value();
+  if (out.odometry) item_.odom = *out.odometry;
+  item_.has_report = out.report.has_value();
+  if (out.report) item_.report = *out.report;
+  item_.reject_reason = out.reject_reason;
+  enqueue(item_);
   sweeps_.recycle(slot);
 }
 
-void Pipeline::finishSweep(StageStamps& st, const EstimatorOutput& out) {
+void Pipeline::publishItem(const PublishItem& item) {
+  switch (item.kind) {
+    case PublishItem::Kind::kPose:
+      Counters::bump(slots_.publish_pose(item.odom) ? counters_.poses_published : counters_.publish_errors);
+      return;
+    case PublishItem::Kind::kOdometry:
+      if (!slots_.publish(item.odom)) Counters::bump(counters_.publish_errors);
+      return;
+    case PublishItem::Kind::kState:
+      state_ = item.state;
+      estimator_message_.assign(item.message.data());
+      return;
+    case PublishItem::Kind::kSweep: {
+      StageStamps st = item.stamps;
+      if (item.has_odometry) {
+        if (!slots_.publish(item.odom)) Counters::bump(counters_.publish_errors);
+        st.published_ns = monotonicNs();
+      }
+      finishSweep(st, item);
+      return;
+    }
+  }
+}
+
+void Pipeline::finishSweep(StageStamps& st, const PublishItem& item) {
   Counters::bump(counters_.sweeps_processed);
-  if (out.report) {
-    const SweepReport& r = *out.report;
-    if (r.preprocess_ns > 0 || out.reject_reason == SweepRejectReason::kNone)
+  if (item.has_report) {
+    const SweepReport& r = item.report;
+    if (r.preprocess_ns > 0 || item.reject_reason == SweepRejectReason::kNone)
       st.preprocessed_ns = st.inputs_ready_ns + r.preprocess_ns;
-    if (out.reject_reason == SweepRejectReason::kNone) {
+    if (item.reject_reason == SweepRejectReason::kNone) {
       st.optimised_ns = st.preprocessed_ns + r.associate_ns + r.solve_ns;
       st.map_updated_ns = st.optimised_ns + r.map_update_ns;
       degeneracy_ = r.degeneracy_min_eigenvalue;
     }
   }
-  if (out.reject_reason != SweepRejectReason::kNone) {
+  if (item.reject_reason != SweepRejectReason::kNone) {
     st.outcome = SweepOutcome::kRejected;
-    st.reject_reason = rejectReasonToken(out.reject_reason);
+    st.reject_reason = rejectReasonToken(item.reject_reason);
     Counters::bump(counters_.sweeps_rejected);
-    const auto i = static_cast<size_t>(out.reject_reason);
+    const auto i = static_cast<size_t>(item.reject_reason);
     if (i < rejected_by_reason_.size()) ++rejected_by_reason_[i];
   }
   const int64_t deadline_ns = static_cast<int64_t>(cfg_.deadline_ms) * 1'000'000;
@@ -230,8 +286,6 @@ void Pipeline::estimatorLoop(std::stop_token st) {
   Watchdog watchdog(notifier_.watchdogIntervalNs());
   imu_buf_.reserve(opt_.imu_capacity);
   wheel_buf_.reserve(opt_.wheel_capacity);
-  prev_ = counters_.snapshot();
-  int64_t last_report_ns = monotonicNs();
   const bool inertial = cfg_.mode != Mode::kLidar;
   const int64_t max_wait_ns = static_cast<int64_t>(cfg_.sync.max_wait_ms) * 1'000'000;
   // With an IMU the loop wakes often enough to turn every IMU sample into a pose at once.
@@ -246,7 +300,10 @@ void Pipeline::estimatorLoop(std::stop_token st) {
       if (pending != nullptr) pending_dequeued_ns = monotonicNs();
     }
     const int64_t now_ns = monotonicNs();
-    if (watchdog.due(now_ns)) notifier_.watchdog();
+    // A stuck publisher stops the keep-alives too: no odometry goes out, so systemd should restart us.
+    if (now_ns - publisher_alive_ns_.load(std::memory_order_relaxed) < opt_.publisher_stall_ns &&
+        watchdog.due(now_ns))
+      notifier_.watchdog();
     drainInputs();
 
     bool run_sweep = false, late = false;
@@ -280,16 +337,36 @@ void Pipeline::estimatorLoop(std::stop_token st) {
       notifier_.ready();
       spdlog::info("all sensors seen: ready");
     }
-    const int64_t t_ns = monotonicNs();
-    if (t_ns - last_report_ns >= opt_.report_period_ns) {
-      const StatusReport report = makeReport(t_ns, static_cast<double>(t_ns - last_report_ns) * 1e-9);
-      last_report_ns = t_ns;
-      if (slots_.report) slots_.report(report);
-      notifier_.status(statusLine(report));
-      if (latency_csv_ != nullptr) std::fflush(latency_csv_);
-    }
   }
   if (pending != nullptr) sweeps_.recycle(pending);
+  estimator_done_.store(true, std::memory_order_release);
+}
+
+void Pipeline::publisherLoop(std::stop_token st) {
+  prev_ = counters_.snapshot();
+  int64_t last_report_ns = monotonicNs();
+  PublishItem item;
+  const auto report = [&](int64_t t_ns) {
+    const StatusReport r = makeReport(t_ns, static_cast<double>(t_ns - last_report_ns) * 1e-9);
+    last_report_ns = t_ns;
+    if (slots_.report) slots_.report(r);
+    notifier_.status(statusLine(r));
+    if (latency_csv_ != nullptr) std::fflush(latency_csv_);
+  };
+  // Runs until the estimator has stopped (so everything it produced is written), then drains the queue.
+  while (!(st.stop_requested() && estimator_done_.load(std::memory_order_acquire))) {
+    const int64_t now_ns = monotonicNs();
+    publisher_alive_ns_.store(now_ns, std::memory_order_relaxed);
+    if (now_ns - last_report_ns >= opt_.report_period_ns) {
+      report(now_ns);
+      continue;
+    }
+    const int64_t wait_ns =
+        std::min<int64_t>(last_report_ns + opt_.report_period_ns - now_ns, opt_.wait_timeout_ns);
+    if (publish_q_.popFor(item, std::chrono::microseconds(std::max<int64_t>(wait_ns / 1000, 1))))
+      publishItem(item);
+  }
+  while (publish_q_.pop(item)) publishItem(item);
 }
 
 StatusReport Pipeline::makeReport(int64_t /*now_ns*/, double period_s) {
@@ -344,6 +421,10 @@ StatusReport Pipeline::makeReport(int64_t /*now_ns*/, double period_s) {
     if (s.rate_hz == 0.0 && ready()) problems += (problems.empty() ? "" : ", ") + ("no " + s.name + " data");
   if (c.imu_overflows > prev_.imu_overflows || c.wheel_overflows > prev_.wheel_overflows)
     problems += std::string(problems.empty() ? "" : ", ") + "input queue overflow";
+  if (c.publish_overflows > prev_.publish_overflows)
+    problems += std::string(problems.empty() ? "" : ", ") +
+                std::to_string(c.publish_overflows - prev_.publish_overflows) +
+                " poses/odometry lost (publisher queue full)";
   // Input faults of the last period that the estimator rode out: said, without degrading the state.
   std::string notes;
   const auto note = [&notes](uint64_t n, const char* what) {

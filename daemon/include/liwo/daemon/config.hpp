@@ -93,7 +93,8 @@ struct ThreadConfig {
 };
 
 // Threads that can be tuned, by their config name.
-inline constexpr std::array<std::string_view, 4> kThreadNames = {"lidar_rx", "imu_rx", "can_rx", "estimator"};
+inline constexpr std::array<std::string_view, 5> kThreadNames = {"lidar_rx", "imu_rx", "can_rx", "estimator",
+                                                                 "publisher"};
 
 struct ThreadsConfig {
   bool lock_memory = false;  // mlockall(MCL_CURRENT|MCL_FUTURE) at start (needs CAP_IPC_LOCK)

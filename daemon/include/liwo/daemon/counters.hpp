@@ -23,9 +23,10 @@ struct CountersSnapshot {
   uint64_t late_inputs = 0;  // sweeps whose IMU/wheel data did not cover them within sync.max_wait_ms
   uint64_t sweeps_rejected = 0;
   uint64_t poses_published = 0;
-  uint64_t imu_lost = 0;         // datagrams never received (sequence gaps)
-  uint64_t imu_clock_jumps = 0;  // steps of the IMU's clock, absorbed (SensorClock)
-  uint64_t wheel_lost = 0;       // wheel frames never received (message counter gaps)
+  uint64_t imu_lost = 0;           // datagrams never received (sequence gaps)
+  uint64_t imu_clock_jumps = 0;    // steps of the IMU's clock, absorbed (SensorClock)
+  uint64_t wheel_lost = 0;         // wheel frames never received (message counter gaps)
+  uint64_t publish_overflows = 0;  // poses/odometry the publisher thread's queue could not take (publisher stuck)
 };
 
 struct Counters {
@@ -48,6 +49,7 @@ struct Counters {
   std::atomic<uint64_t> imu_lost{0};
   std::atomic<uint64_t> imu_clock_jumps{0};
   std::atomic<uint64_t> wheel_lost{0};
+  std::atomic<uint64_t> publish_overflows{0};
 
   static void bump(std::atomic<uint64_t>& c, uint64_t n = 1) { c.fetch_add(n, std::memory_order_relaxed); }
 
@@ -56,7 +58,7 @@ struct Counters {
     return {r(lidar_packets),   r(lidar_rejected),  r(sweeps_received), r(sweeps_dropped), r(sweeps_processed),
             r(imu_received),    r(imu_rejected),    r(imu_overflows),   r(wheel_received), r(wheel_rejected),
             r(wheel_overflows), r(deadline_misses), r(publish_errors),  r(late_inputs),    r(sweeps_rejected),
-            r(poses_published), r(imu_lost),        r(imu_clock_jumps), r(wheel_lost)};
+            r(poses_published), r(imu_lost),        r(imu_clock_jumps), r(wheel_lost),     r(publish_overflows)};
   }
 };
 

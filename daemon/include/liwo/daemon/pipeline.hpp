@@ -1,5 +1,6 @@
 #pragma once
-// The daemon's thread layout: receiver threads -> SPSC queues -> estimator thread -> publisher. The stages are
+// The daemon's thread layout: receiver threads -> SPSC queues -> estimator thread -> SPSC queue -> publisher
+// thread (DDS writes, latency accounting and CSV, the status report). The stages are
 // slots (std::function) filled by whoever owns that code (drivers, core estimator, DDS publisher); the
 // pipeline owns the threads, queues, counters, timing, systemd notifications and the status report.
 #include <array>
@@ -108,6 +109,7 @@ struct PipelineSlots {
   std::function<void(std::stop_token, SampleInlet<WheelSample>&)> wheel;
   // Called on the estimator thread.
   std::function<EstimatorOutput(const EstimatorInput&)> estimator;
+  // Called on the publisher thread.
   std::function<bool(const OdometryOut&)> publish;       // sweep odometry; false = write failed
   std::function<bool(const OdometryOut&)> publish_pose;  // optional: high-rate pose topic
   std::function<void(const StatusReport&)> report;       // every report period
@@ -121,6 +123,9 @@ struct PipelineOptions {
   int64_t report_period_ns = 1'000'000'000;
   int64_t wait_timeout_ns = 20'000'000;  // estimator wake-up without data: stop checks, watchdog, reports
   int64_t poll_ns = 1'000'000;           // lio/liwo: how often new IMU samples are looked for (pose rate)
+  size_t publish_capacity = 2048;        // estimator -> publisher items (> 10 s of 200 Hz poses)
+  // The estimator loop feeds the systemd watchdog only while the publisher thread turned within this long.
+  int64_t publisher_stall_ns = 2'000'000'000;
 };
 
 class Pipeline {
@@ -146,7 +151,28 @@ class Pipeline {
   void drainInputs();
   bool inputsCover(int64_t t_ns) const;
   void runEstimator(SweepSlot* slot, int64_t dequeued_ns, bool late);
-  void finishSweep(StageStamps& st, const EstimatorOutput& out);
+
+  // Estimator thread -> publisher thread: one pose or odometry to write, a processed sweep (its stamps, the
+  // core's report and maybe odometry) to write and account, or a change of the estimator's state or note.
+  // Plain data: the queue's slots are allocated once.
+  struct PublishItem {
+    enum class Kind : uint8_t { kPose, kOdometry, kSweep, kState };
+    Kind kind = Kind::kPose;
+    OdometryOut odom;
+    bool has_odometry = false;  // kSweep
+    StageStamps stamps;         // kSweep
+    bool has_report = false;    // kSweep
+    SweepReport report;
+    SweepRejectReason reject_reason = SweepRejectReason::kNone;
+    EstimatorState state = EstimatorState::kInitialising;  // kState
+    std::array<char, 240> message{};                       // kState: the estimator's note (truncated), NUL-ended
+  };
+  void enqueue(const PublishItem& item);
+  // Sends a kState item when the estimator's state or note changed since the last one.
+  void sendState(EstimatorState state, const std::string& message);
+  void publisherLoop(std::stop_token st);
+  void publishItem(const PublishItem& item);
+  void finishSweep(StageStamps& st, const PublishItem& item);
   bool sensorsSeen() const;
   StatusReport makeReport(int64_t now_ns, double period_s);
 
@@ -159,13 +185,21 @@ class Pipeline {
   SampleQueue<ImuSample> imu_q_;
   SampleQueue<WheelSample> wheel_q_;
   Inlets inlets_;
+  SampleQueue<PublishItem> publish_q_;
   std::vector<std::jthread> threads_;
   std::atomic<bool> ready_{false};
+  std::atomic<bool> estimator_done_{false};     // the estimator thread left its loop: nothing more to publish
+  std::atomic<int64_t> publisher_alive_ns_{0};  // the publisher thread's last turn (CLOCK_MONOTONIC)
   // Estimator-thread state.
   std::vector<ImuSample> imu_buf_;
   std::vector<WheelSample> wheel_buf_;
   int64_t newest_imu_ns_ = INT64_MIN;
   int64_t newest_wheel_ns_ = INT64_MIN;
+  PublishItem item_;  // scratch for enqueue (1 KB: kept off the stack of every call)
+  bool state_sent_ = false;
+  EstimatorState sent_state_ = EstimatorState::kInitialising;
+  std::string sent_message_;
+  // Publisher-thread state.
   LatencyWindow latency_;
   // Per-stage durations of the report period, in the order of kStageNames (status.cpp).
   std::array<LatencyWindow, 9> stage_ms_;
