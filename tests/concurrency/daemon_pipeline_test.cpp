@@ -208,6 +208,56 @@ TEST(DaemonPipeline, WatchdogStopsExactlyWhileTheEstimatorIsStuck) {
   p.stop();
 }
 
+// A publisher stuck in a DDS write means no odometry leaves the daemon even though the estimator turns: the
+// keep-alives stop once the publisher has not turned for publisher_stall_ns, and resume when it does again.
+TEST(DaemonPipeline, WatchdogStopsWhileThePublisherIsStuck) {
+  NotifyLog log;
+  Notifier n([&](std::string_view s) { log.add(s); }, 10'000'000);  // ping every 5 ms
+  std::promise<void> entered;
+  std::promise<void> release;
+  std::shared_future<void> release_f = release.get_future().share();
+  std::atomic<bool> armed{false};
+  std::atomic<bool> stuck_once{false};
+  PipelineSlots slots;
+  slots.lidar = lidarScript(1'000'000);
+  slots.imu = [](std::stop_token st, SampleInlet<liwo::ImuSample>& in) {
+    liwo::ImuSample s;
+    in.push(s);
+    while (!st.stop_requested()) std::this_thread::sleep_for(1ms);
+  };
+  slots.estimator = [](const EstimatorInput& in) {
+    EstimatorOutput out;
+    if (in.sweep != nullptr) {
+      OdometryOut o;
+      o.t_ns = in.sweep->t_end_ns;
+      out.odometry = o;
+    }
+    return out;
+  };
+  slots.publish = [&](const OdometryOut&) {
+    if (armed.load() && !stuck_once.exchange(true)) {
+      entered.set_value();
+      release_f.wait();  // the stuck DDS write
+    }
+    return true;
+  };
+  PipelineOptions opt = smallOptions();
+  opt.publisher_stall_ns = 100'000'000;
+  Pipeline p(lioConfig(), slots, n, opt);
+  ASSERT_TRUE(p.start());
+  EXPECT_TRUE(log.waitFor("WATCHDOG=1", 2));
+  armed.store(true);
+  entered.get_future().wait();
+  std::this_thread::sleep_for(150ms);  // past the stall limit
+  const size_t pings_when_stalled = log.count("WATCHDOG=1");
+  std::this_thread::sleep_for(200ms);  // 40 ping periods
+  EXPECT_EQ(log.count("WATCHDOG=1"), pings_when_stalled) << "watchdog fed while the publisher was stuck";
+  release.set_value();
+  EXPECT_TRUE(log.waitFor("WATCHDOG=1", pings_when_stalled + 2)) << "watchdog not fed again after recovery";
+  p.stop();
+  EXPECT_GT(p.counters().snapshot().sweeps_processed, 0u);
+}
+
 TEST(DaemonPipeline, ImuOverflowIsCountedAndReportedNotSilent) {
   NotifyLog log;
   Notifier n([&](std::string_view s) { log.add(s); }, 0);
