@@ -138,17 +138,29 @@ std::optional<WheelSample> WheelDecoder::push(const CanFrame& f) {
   if (counter_) {
     const uint64_t mask = lowMask(counter_->bit_length);
     const uint64_t c = static_cast<uint64_t>(*msg_counter) & mask;
-    if (have_msg_counter_ && c == prev_msg_counter_) {
+    // Whole counter ranges that passed since the previous counter, by time at the learned frame period: a
+    // silence (a bus-off, frames dropped in a burst) longer than one range is otherwise invisible, and the
+    // counter back at its previous value is then lost frames, not a repeat.
+    const double range = static_cast<double>(mask) + 1.0;
+    const int64_t skipped = static_cast<int64_t>((c - prev_msg_counter_ - 1) & mask);  // range - 1 if c == prev
+    const bool timed = have_msg_counter_ && period_ns_ > 0.0 && mask < (uint64_t{1} << 20);
+    const double frames = timed ? static_cast<double>(f.t_ns - prev_msg_counter_t_ns_) / period_ns_ : 0.0;
+    if (have_msg_counter_ && c == prev_msg_counter_ && (!timed || frames < range / 2)) {
       ++stats_.counter_repeats;  // a re-sent stale frame: for pulses it would read as standstill
       return std::nullopt;
     }
-    if (have_msg_counter_ && c != ((prev_msg_counter_ + 1) & mask)) {
+    const int64_t ranges =
+        timed ? std::max<int64_t>(0, std::llround((frames - 1.0 - static_cast<double>(skipped)) / range)) : 0;
+    if (have_msg_counter_ && (c != ((prev_msg_counter_ + 1) & mask) || ranges > 0)) {
       ++stats_.counter_gaps;
-      // Frames skipped, modulo the counter's range (a gap of a whole range or more cannot be seen).
-      stats_.lost_frames += static_cast<int64_t>((c - prev_msg_counter_ - 1) & mask);
+      stats_.lost_frames += skipped + ranges * static_cast<int64_t>(mask + 1);
+    } else if (have_msg_counter_ && f.t_ns > prev_msg_counter_t_ns_) {
+      const double dt = static_cast<double>(f.t_ns - prev_msg_counter_t_ns_);
+      period_ns_ = period_ns_ == 0.0 ? dt : period_ns_ + (dt - period_ns_) / 16.0;
     }
     have_msg_counter_ = true;
     prev_msg_counter_ = c;
+    prev_msg_counter_t_ns_ = f.t_ns;
   }
   const double sign_l = dir_l && *dir_l == config_.reverse_value ? -1.0 : 1.0;
   const double sign_r = dir_r && *dir_r == config_.reverse_value ? -1.0 : 1.0;

@@ -171,6 +171,44 @@ TEST(WheelDecoder, RejectsAndCountsImplausibleFrames) {
   EXPECT_TRUE(dec.push(sim.frame(tb += 20'000'000)));
 }
 
+// A silence longer than the 4-bit message counter's range (a bus-off, a burst of frames the kernel dropped):
+// the frames lost are counted from the time at the learned 50 Hz period, not modulo 16, and 15 lost frames
+// (the counter back at the same value) are not taken for a repeated frame. A real repeat still is one.
+TEST(WheelDecoder, LostFramesBeyondTheCounterRangeAreCountedFromTime) {
+  const DbcDatabase db = liwoDbc();
+  WheelDecoder dec(db, pulseConfig());
+  PulseSim sim{*db.message("WHEEL_PULSES")};
+  int64_t t = 1'000'000'000;
+  const auto step = [&](int skipped) {  // `skipped` frames never arrive, then one does
+    for (int k = 0; k <= skipped; ++k) {
+      sim.drive(5, 5, 0.02, 96, 0.65, 0.66);
+      t += 20'000'000 + (k % 2 == 0 ? 300'000 : -300'000);  // a little jitter
+      if (k < skipped) sim.frame(t);                        // sent, lost: uses up a counter value
+    }
+    return dec.push(sim.frame(t));
+  };
+  dec.push(sim.frame(t));
+  for (int i = 0; i < 50; ++i) step(0);  // 1 s: the period is learned
+  EXPECT_EQ(dec.stats().lost_frames, 0);
+  step(100);  // 2 s silent (the counter wrapped six times)
+  EXPECT_EQ(dec.stats().lost_frames, 100);
+  EXPECT_EQ(dec.stats().counter_gaps, 1);
+  for (int i = 0; i < 10; ++i) step(0);
+  step(15);  // the counter is back at the previous value: 15 lost, not a repeat
+  EXPECT_EQ(dec.stats().lost_frames, 115);
+  EXPECT_EQ(dec.stats().counter_repeats, 0);
+  step(3);
+  EXPECT_EQ(dec.stats().lost_frames, 118);
+  // A re-sent stale frame, 20 ms later with the same counter: a repeat, dropped.
+  sim.drive(5, 5, 0.02, 96, 0.65, 0.66);
+  CanFrame f = sim.frame(t += 20'000'000);
+  EXPECT_TRUE(dec.push(f));
+  f.t_ns = t + 20'000'000;
+  EXPECT_FALSE(dec.push(f));
+  EXPECT_EQ(dec.stats().counter_repeats, 1);
+  EXPECT_EQ(dec.stats().lost_frames, 118);
+}
+
 TEST(WheelDecoder, BigEndianSignedSpeeds) {
   const DbcDatabase db = liwoDbc();
   const DbcMessage& m = *db.message("WHEEL_SPEEDS_BE");

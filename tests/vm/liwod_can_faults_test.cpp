@@ -8,9 +8,9 @@
 //   - bad checksums, repeated message counters, a counter wrap and a counter jump: the decoder's
 //     checksum_errors and counter_repeats equal the injected counts exactly, the wrap costs nothing, the jump is
 //     exactly one absurd jump, and no damaged frame becomes a sample.
-//   - bus-off and recovery (`ip link set vcan0 down`, 2 s, `up`): liwo-replay survives ENETDOWN (counted send
-//     failures, one reconnect), liwod's receiver disconnects and reconnects, wheel data resume within 0.5 s of
-//     the link coming up, and odometry never stops.
+//   - bus-off and recovery (`ip link set vcan0 down`, 2 s, `up`): liwo-replay survives ENETDOWN (send failures
+//     counted, as many as frames fell in the outage, one reconnect), liwod's receiver disconnects and reconnects,
+//     wheel data resume within 0.5 s of the link coming up, and odometry never stops.
 // With LIWO_CAN_FAULT_TABLE=1 the one test that runs is the fault table (scripts/fault-table-can): every case
 // on a longer drive, one TABLE-ROW json line each, nothing asserted beyond liwod surviving.
 //
@@ -81,6 +81,7 @@ struct Outcome {
   double ate_m = -1.0, ate_max_m = -1.0;
   size_t unmatched = 0;
   size_t published = 0, refused_after_tracking = 0;
+  size_t not_published_after_tracking = 0;  // accepted, but ending before dead-reckoned odometry already out
   bool clean_stop = false;
   std::string logs;  // tails for failure messages
 };
@@ -145,6 +146,8 @@ Outcome runCase(const Case& c, const fs::path& rec) {
     if (r.rows[i].published()) {
       first_published = std::min(first_published, i);
       ++out.published;
+    } else if (i > first_published && r.rows[i].outcome == "rejected:not_published") {
+      ++out.not_published_after_tracking;
     } else if (i > first_published) {
       ++out.refused_after_tracking;
     }
@@ -224,7 +227,17 @@ void expectSurvived(const Outcome& o) {
   EXPECT_FALSE(o.counters.empty()) << "no counters line at stop\n" << o.logs;
   EXPECT_FALSE(o.decoder.empty()) << "no wheel decoder line at stop\n" << o.logs;
   EXPECT_EQ(o.refused_after_tracking, 0u) << "sweeps refused after tracking began\n" << o.logs;
-  EXPECT_EQ(o.chain.odometry.size(), o.published) << o.logs;
+  if (keptUp(o)) {  // one odometry message per published sweep
+    EXPECT_EQ(o.not_published_after_tracking, 0u) << o.logs;
+    EXPECT_EQ(o.chain.odometry.size(), o.published) << o.logs;
+  } else {
+    // An estimator more than 0.5 s behind looks like a LiDAR gap to the stage: dead-reckoned odometry goes out,
+    // and a sweep that then ends before it is not published (odometry never goes backwards).
+    EXPECT_GE(o.chain.odometry.size(), o.published) << o.logs;
+    std::printf(
+        "NOTE: emulator behind: %zu odometry messages for %zu published sweeps, %zu sweeps not published\n",
+        o.chain.odometry.size(), o.published, o.not_published_after_tracking);
+  }
   EXPECT_EQ(o.unmatched, 0u);
 }
 
@@ -361,9 +374,18 @@ TEST(LiwodCanFaults, BusOffAndRecoveryResumesTheWheelData) {
   printSummary(c, o);
   expectSurvived(o);
   ASSERT_EQ(o.chain.command_at_s.size(), 2u);
-  // liwo-replay: every frame of the outage failed with ENETDOWN and was counted; the socket came back.
-  EXPECT_GE(get(o.replay_can, "send_failures"), 80) << o.chain.replay_output;  // ~100 frames in 2 s
-  EXPECT_LE(get(o.replay_can, "send_failures"), 120) << o.chain.replay_output;
+  // liwo-replay: every frame of the outage failed with ENETDOWN and was counted; the socket came back. The
+  // outage lasted between (up started - down returned) and (up returned - down started): `ip` itself is slow
+  // under emulation. 50 Hz frames, plus up to 0.2 s (the reopen interval) after `up`, +-5 for the edges.
+  ASSERT_EQ(o.chain.command_done_s.size(), 2u);
+  const double outage_min_s = o.chain.command_at_s[1] - o.chain.command_done_s[0];
+  const double outage_max_s = o.chain.command_done_s[1] - o.chain.command_at_s[0];
+  std::printf("outage %.2f..%.2f s\n", outage_min_s, outage_max_s);
+  EXPECT_GE(get(o.replay_can, "send_failures"), static_cast<int64_t>(50.0 * outage_min_s) - 5)
+      << o.chain.replay_output;
+  EXPECT_LE(get(o.replay_can, "send_failures"), static_cast<int64_t>(50.0 * (outage_max_s + 0.2)) + 5)
+      << o.chain.replay_output;
+  EXPECT_GE(get(o.replay_can, "send_failures"), 25) << "an outage of at least 0.5 s";
   EXPECT_GE(get(o.replay_can, "disconnects"), 1);
   EXPECT_GE(get(o.replay_can, "reconnects"), 1);
   EXPECT_NE(o.chain.replay_output.find("Network is down"), std::string::npos) << o.chain.replay_output;
@@ -453,6 +475,7 @@ TEST(LiwodCanFaults, Table) {
     w.field("odometry", static_cast<uint64_t>(o.chain.odometry.size()));
     w.field("published", static_cast<uint64_t>(o.published));
     w.field("refused_after_tracking", static_cast<uint64_t>(o.refused_after_tracking));
+    w.field("not_published_after_tracking", static_cast<uint64_t>(o.not_published_after_tracking));
     w.field("ate_m", o.ate_m)
         .field("ate_max_m", o.ate_max_m)
         .field("unmatched", static_cast<uint64_t>(o.unmatched));

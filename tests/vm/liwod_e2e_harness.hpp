@@ -442,7 +442,8 @@ struct ChainResult {
   std::vector<OdomMsg> odometry;
   std::optional<StatusMsg> status;        // the last report before SIGTERM
   std::vector<StatusMsg> status_history;  // every report while the replay ran (not the idle ones after it)
-  std::vector<double> command_at_s;       // when each during_replay command actually ran
+  std::vector<double> command_at_s;    // when each during_replay command was started (s after the replay's start)
+  std::vector<double> command_done_s;  // ... and when it had returned
   std::vector<LatencyRow> rows;
   std::optional<int> liwod_status;  // waitpid status after SIGTERM
   double stop_s = 0.0;              // SIGTERM -> exit
@@ -502,6 +503,8 @@ inline ChainResult runChain(ChainOptions o) {
         const std::string& cmd = o.during_replay[next_cmd++].second;
         r.command_at_s.push_back(t_s);
         if (std::system((cmd + " >/dev/null 2>&1").c_str()) != 0) throw std::runtime_error("'" + cmd + "' failed");
+        r.command_done_s.push_back(
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t_replay).count());
       }
     }
     if (next_cmd < o.during_replay.size())

@@ -52,8 +52,9 @@ struct WheelDecoderStats {
   int64_t absurd_jumps = 0;     // speed above max_speed_mps: rejected (pulse counters restart)
   int64_t gaps_restarted = 0;   // pulse counters: time gap above max_gap_ns, restarted without a sample
   int64_t counter_gaps = 0;     // message counter skipped values (lost frames)
-  int64_t lost_frames = 0;      // frames those gaps skipped (modulo the counter's range)
-  int64_t counter_repeats = 0;  // message counter repeated: frame dropped
+  int64_t lost_frames = 0;      // frames those gaps skipped: modulo the counter's range, plus whole ranges the
+                                // time since the previous counter says passed (at the learned frame period)
+  int64_t counter_repeats = 0;  // message counter repeated (within half a counter range of time): frame dropped
   int64_t checksums_seen = 0;   // frames that carried the checksum signal
   int64_t checksum_errors = 0;  // frames whose checksum did not match: dropped
 };
@@ -92,6 +93,8 @@ class WheelDecoder {
   int backwards_in_row_ = 0;
   bool have_msg_counter_ = false;
   uint64_t prev_msg_counter_ = 0;
+  int64_t prev_msg_counter_t_ns_ = 0;  // receive time of the frame that carried prev_msg_counter_
+  double period_ns_ = 0.0;             // frame period, learned from consecutive counters (0: not yet)
 };
 
 // liwo sum8 checksum of a frame whose checksum occupies byte `checksum_byte`: (id & 0xFF) + ((id >> 8) & 0xFF)
