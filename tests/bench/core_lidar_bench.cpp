@@ -100,6 +100,14 @@ double percentile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))];
 }
 
+// Solver backend of every benchmark: LIWO_BENCH_BACKEND=ceres|lm (default: EstimatorConfig's).
+EstimatorConfig benchConfig() {
+  EstimatorConfig cfg;
+  const char* b = std::getenv("LIWO_BENCH_BACKEND");
+  if (b != nullptr && *b != '\0') cfg.solver.backend = parseSolverBackend(b).value_or(cfg.solver.backend);
+  return cfg;
+}
+
 // A recording (liwo-sim or liwo-record) replayed into the estimator as liwo-run does: IMU and wheel samples up to
 // each sweep's end (plus one) before the sweep. Chosen by LIWO_BENCH_RECORDING (skipped when unset), mode by
 // LIWO_BENCH_MODE (default liwo), at most LIWO_BENCH_SWEEPS sweeps (default 200) kept in memory.
@@ -156,7 +164,7 @@ void runSweeps(benchmark::State& state, const std::vector<Sweep>& sweeps) {
   for (auto _ : state) {
     if (next >= sweeps.size()) {
       state.PauseTiming();
-      est = std::make_unique<Estimator>(EstimatorConfig{}, threadCpuNs);
+      est = std::make_unique<Estimator>(benchConfig(), threadCpuNs);
       est->processSweep(sweeps[0]);
       next = 1;
       state.ResumeTiming();
@@ -192,7 +200,7 @@ void runSweeps(benchmark::State& state, const std::vector<Sweep>& sweeps) {
 void BM_SweepRecording(benchmark::State& state) {
   const RecordingData& d = recordingData();
   if (d.steps.size() < 3) return state.SkipWithError("set LIWO_BENCH_RECORDING to a recording folder");
-  EstimatorConfig cfg;
+  EstimatorConfig cfg = benchConfig();
   cfg.mode = d.mode;
   cfg.extrinsics = d.extrinsics;
   std::vector<double> cpu_ms, pre_ms, assoc_ms, solve_ms, map_ms, outer;

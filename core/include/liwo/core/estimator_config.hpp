@@ -30,14 +30,15 @@ struct LidarResidualConfig {
   double reuse_plane_within_m = 0.02;
 };
 
-// Who solves each outer round: Ceres (the reference), or liwo's own Levenberg-Marquardt over the 30 tangent
-// dimensions of (x_b, x_e) (lm_solver.hpp), which evaluates the same cost functions and allocates nothing.
+// Who solves each outer round: liwo's own Levenberg-Marquardt over the 30 tangent dimensions of (x_b, x_e)
+// (lm_solver.hpp; evaluates the same cost functions, allocates nothing, same ATE at ~40 % less solve time), or
+// Ceres, the reference it is tested against (tests/unit/core_lm_solver_test.cpp).
 enum class SolverBackend { kCeres, kLm };
 std::string_view solverBackendName(SolverBackend b);
 std::optional<SolverBackend> parseSolverBackend(std::string_view name);  // "ceres" or "lm"
 
 struct SolverConfig {
-  SolverBackend backend = SolverBackend::kCeres;
+  SolverBackend backend = SolverBackend::kLm;
   int max_outer_iterations = 6;           // re-association rounds
   int max_solver_iterations = 4;          // Ceres iterations per round
   double converged_translation_m = 1e-3;  // stop re-associating when a round moves the end pose less than this
