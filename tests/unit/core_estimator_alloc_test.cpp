@@ -122,7 +122,9 @@ class CoreEstimatorAlloc : public ::testing::Test {
     fs::remove_all(dir);
     sim::SimOptions opt;
     opt.seed = 1;
-    opt.duration_s = 7.5;
+    // LIWO_ALLOC_TEST_DURATION_S: a longer drive shows how often map growth allocates after sweep 60.
+    const char* d = std::getenv("LIWO_ALLOC_TEST_DURATION_S");
+    opt.duration_s = d != nullptr && *d != '\0' ? std::atof(d) : 7.5;
     opt.out_dir = dir;
     opt.dbc_path = test::sourceDir() / "config/dbc/liwo_wheel.dbc";
     opt.generator = "core estimator alloc test";
@@ -181,6 +183,14 @@ class CoreEstimatorAlloc : public ::testing::Test {
       std::snprintf(item, sizeof item, " %d:%lld", k, static_cast<long long>(n[k]));
       if (n[k] != 0) *listing += item;
     }
+    int64_t later = 0, later_sweeps = 0;  // after the asserted window: growth only (printed, not asserted)
+    for (std::size_t k = kLastCounted + 1; k < n.size(); ++k) {
+      later += std::max<int64_t>(n[k], 0);
+      later_sweeps += n[k] > 0;
+    }
+    std::printf("%s/%s: sweeps %d..%zu: %lld allocations in %lld sweeps\n", std::string(modeName(mode)).c_str(),
+                std::string(solverBackendName(cfg.solver.backend)).c_str(), kLastCounted + 1, n.size() - 1,
+                static_cast<long long>(later), static_cast<long long>(later_sweeps));
     std::string head;
     for (int k = 0; k < kFirstCounted; ++k) {
       char item[32];
