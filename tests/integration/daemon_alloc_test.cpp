@@ -3,8 +3,8 @@
 // CSV) runs a simulated drive; after a warm-up every allocation made on the estimator thread is counted, at the
 // malloc level (so Ceres, Eigen, spdlog and Cyclone DDS's C allocations count too, not only operator new).
 // The receiver threads' packet -> queue path is proven allocation-free in daemon_receivers_test.cpp.
-// The estimator runs the core's allocation-free LM backend (solver.backend: lm); the Ceres backend allocates in
-// every Solve (~700 allocations per sweep measured here at commit 7b799cf, before the core's workspace).
+// The estimator runs with liwod's defaults: the core's LM backend (solver.backend: lm), which allocates nothing;
+// the Ceres backend allocates in every Solve (~700 allocations per sweep measured here at commit 7b799cf).
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -116,7 +116,6 @@ Run runPipeline(const fs::path& rec_dir, Mode mode, int domain) {
   cfg.lidar.slices = 1;
   cfg.estimator.mode = mode;
   cfg.estimator.extrinsics = recordingExtrinsics(rec.manifest());
-  cfg.estimator.solver.backend = SolverBackend::kLm;
   cfg.extrinsics = cfg.estimator.extrinsics;
   cfg.sync.max_wait_ms = 1000;  // the scripted sensors below always cover a sweep before handing it over
   cfg.dds.domain = domain;
