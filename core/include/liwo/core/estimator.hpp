@@ -1,8 +1,8 @@
 #pragma once
 // The estimator of the paper (Sec. IV-C/D): per sweep, predict x_b and x_e, then alternate association (20-NN
-// plane per keypoint in the voxel map) and a Ceres solve over (x_b, x_e) with point-to-plane (eq. 10), consistency
-// (eq. 13) and, depending on the mode, inertial/wheel residuals; finally deskew the sweep with the optimised
-// states and add it to the map.
+// plane per keypoint in the voxel map) and a solve over (x_b, x_e) (liwo's LM or Ceres: SolverConfig::backend,
+// docs/solver.md) with point-to-plane (eq. 10), consistency (eq. 13) and, depending on the mode, inertial/wheel
+// residuals; finally deskew the sweep with the optimised states and add it to the map.
 //
 // Memory: with solver.backend = lm a warm estimator allocates nothing per sweep (tests/unit/
 // core_estimator_alloc_test.cpp); buffers grow only when a sweep or the map is bigger than any before.
