@@ -370,6 +370,7 @@ SocketCan openCan(const CanConfig& c, const WheelDecoder& decoder) {
   s.filters = {CanIdFilter{decoder.messageId(), 0, decoder.extendedId()}};  // only the wheel message wakes us
   s.fd = true;
   s.error_frames = true;
+  s.rcvbuf_bytes = 1 << 20;  // about 1000 frames: seconds of wheel traffic if the receiver thread stalls
   try {
     return SocketCan(s);
   } catch (const std::exception& e) {

@@ -18,6 +18,8 @@
 #include <ctime>
 #include <utility>
 
+#include "socket_drops.hpp"
+
 namespace liwo {
 namespace {
 
@@ -185,6 +187,11 @@ int SocketCan::openSocket(std::string* why, int* err) const {
     return fail(fd, errno, "enabling CAN_RAW_FD_FRAMES failed (kernel without CAN FD?)");
   if (::setsockopt(fd, SOL_CAN_RAW, CAN_RAW_RECV_OWN_MSGS, &own, sizeof own) < 0)
     return fail(fd, errno, "setting CAN_RAW_RECV_OWN_MSGS failed");
+  // Privileged processes may exceed net.core.rmem_max; others get what that limit allows.
+  if (config_.rcvbuf_bytes > 0 &&
+      ::setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &config_.rcvbuf_bytes, sizeof config_.rcvbuf_bytes) < 0 &&
+      ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &config_.rcvbuf_bytes, sizeof config_.rcvbuf_bytes) < 0)
+    return fail(fd, errno, "setting SO_RCVBUF failed");
   // Nanosecond stamps where the kernel offers them, else microseconds.
   // The kernel's count of frames dropped on this socket (full receive buffer), with each frame; best effort.
   (void)::setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof on);
@@ -235,7 +242,11 @@ CanReadStatus SocketCan::read(CanFrame& out, int timeout_ms) {
   }
   pollfd p{fd_, POLLIN, 0};
   const int pr = ::poll(&p, 1, timeout_ms);
-  if (pr == 0 || (pr < 0 && errno == EINTR)) return CanReadStatus::Timeout;
+  if (pr == 0 || (pr < 0 && errno == EINTR)) {
+    if (uint32_t d = 0; detail::socketDropsNow(fd_, &d))
+      detail::accountDrops(d, &rxq_ovfl_seen_, &stats_.rx_dropped);
+    return CanReadStatus::Timeout;
+  }
   if (pr < 0) {
     ++stats_.read_errors;
     last_error_ = "SocketCAN " + config_.iface + ": poll failed: " + errnoText(errno);
@@ -253,7 +264,11 @@ CanReadStatus SocketCan::read(CanFrame& out, int timeout_ms) {
   const ssize_t n = ::recvmsg(fd_, &msg, MSG_DONTWAIT);
   if (n < 0) {
     const int e = errno;
-    if (e == EAGAIN || e == EWOULDBLOCK || e == EINTR) return CanReadStatus::Timeout;
+    if (e == EAGAIN || e == EWOULDBLOCK || e == EINTR) {
+      if (uint32_t d = 0; detail::socketDropsNow(fd_, &d))  // drained: drops at a burst's end too
+        detail::accountDrops(d, &rxq_ovfl_seen_, &stats_.rx_dropped);
+      return CanReadStatus::Timeout;
+    }
     if (isLinkError(e)) {
       disconnect(e);
       return CanReadStatus::Disconnected;
@@ -273,8 +288,7 @@ CanReadStatus SocketCan::read(CanFrame& out, int timeout_ms) {
     if (c->cmsg_type == SO_RXQ_OVFL) {
       uint32_t drops = 0;
       std::memcpy(&drops, CMSG_DATA(c), sizeof drops);
-      stats_.rx_dropped += static_cast<uint32_t>(drops - rxq_ovfl_seen_);  // modulo 2^32
-      rxq_ovfl_seen_ = drops;
+      detail::accountDrops(drops, &rxq_ovfl_seen_, &stats_.rx_dropped);
     } else if (c->cmsg_type == SCM_TIMESTAMPNS) {
       timespec ts{};
       std::memcpy(&ts, CMSG_DATA(c), sizeof ts);

@@ -14,6 +14,8 @@
 #include <system_error>
 #include <utility>
 
+#include "socket_drops.hpp"
+
 namespace liwo {
 namespace {
 
@@ -154,7 +156,11 @@ std::span<const UdpDatagram> UdpReceiver::receive(int timeout_ms) {
     [[maybe_unused]] const ssize_t r = ::read(wake_fd_.get(), &v, sizeof(v));
     return {};
   }
-  if (!(p[0].revents & POLLIN)) return {};
+  if (!(p[0].revents & POLLIN)) {
+    if (uint32_t d = 0; detail::socketDropsNow(fd_.get(), &d))  // idle: drops at a burst's end too
+      detail::accountDrops(d, &last_ovfl_, &stats_.kernel_drops);
+    return {};
+  }
 
   const size_t n = config_.batch;
   for (size_t i = 0; i < n; ++i) {  // the kernel overwrote lengths last time: reset them
@@ -172,7 +178,11 @@ std::span<const UdpDatagram> UdpReceiver::receive(int timeout_ms) {
   }
   const int got = ::recvmmsg(fd_.get(), msgs_.data(), static_cast<unsigned>(n), MSG_DONTWAIT, nullptr);
   if (got < 0) {
-    if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) ++stats_.errors;
+    if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) {
+      ++stats_.errors;
+    } else if (uint32_t d = 0; detail::socketDropsNow(fd_.get(), &d)) {  // drained: drops at a burst's end too
+      detail::accountDrops(d, &last_ovfl_, &stats_.kernel_drops);
+    }
     return {};
   }
   ++stats_.batches;
@@ -190,8 +200,7 @@ std::span<const UdpDatagram> UdpReceiver::receive(int timeout_ms) {
       } else if (c->cmsg_type == SO_RXQ_OVFL) {
         uint32_t drops = 0;
         std::memcpy(&drops, CMSG_DATA(c), sizeof(drops));
-        stats_.kernel_drops += static_cast<uint32_t>(drops - last_ovfl_);  // cumulative, wraps at 2^32
-        last_ovfl_ = drops;
+        detail::accountDrops(drops, &last_ovfl_, &stats_.kernel_drops);
       }
     }
     const size_t len = msgs_[static_cast<size_t>(i)].msg_len;

@@ -176,12 +176,14 @@ TEST(UdpReceiver, KernelDropsCountedWhenBufferOverflows) {
   constexpr uint32_t kBurst = 300;
   for (uint32_t i = 0; i < kBurst; ++i) ASSERT_TRUE(tx.send(payload(i, 512)));
   const size_t first = drain(rx, kBurst);
-  // The drop counter travels with the next queued datagram: send one more after the buffer was emptied.
-  ASSERT_TRUE(tx.send(payload(kBurst, 512)));
-  const size_t second = drain(rx, 1);
-  EXPECT_EQ(second, 1u);
+  // Every drop was at the burst's end, so no later datagram carried the count (SO_RXQ_OVFL): draining finds it.
+  (void)rx.receive(50);
   EXPECT_LT(first, kBurst);
   EXPECT_GT(rx.stats().kernel_drops, 0u);
+  EXPECT_EQ(rx.stats().datagrams + rx.stats().kernel_drops, kBurst);
+  // A later datagram carries the same cumulative count again: it must not be counted twice.
+  ASSERT_TRUE(tx.send(payload(kBurst, 512)));
+  EXPECT_EQ(drain(rx, 1), 1u);
   EXPECT_EQ(rx.stats().datagrams + rx.stats().kernel_drops, kBurst + 1u);
 }
 

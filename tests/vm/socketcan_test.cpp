@@ -151,6 +151,35 @@ TEST(SocketCanVm, ClassicExtendedRemoteAndFdFramesWithKernelTimestamps) {
   EXPECT_EQ(tx.read(got, 50), CanReadStatus::Timeout);
 }
 
+// A burst larger than the receive buffer: the kernel drops the tail, and those drops are counted although no later
+// frame carries the count (SO_RXQ_OVFL); a later frame does not count them again.
+TEST(SocketCanVm, KernelDropsAtTheEndOfABurstAreCounted) {
+  LIWO_REQUIRE_VCAN_OR_SKIP();
+  SocketCanConfig small = cfg();
+  small.rcvbuf_bytes = 1;  // the kernel's minimum: a handful of frames
+  SocketCan rx(small);
+  SocketCan tx(cfg());
+  drain(rx);
+  constexpr int kBurst = 200;
+  for (int i = 0; i < kBurst; ++i) ASSERT_TRUE(tx.send(makeFrame(0x200, 8))) << i << ": " << tx.lastError();
+  drain(rx);
+  EXPECT_GT(rx.stats().rx_dropped, 0);
+  EXPECT_LT(rx.stats().frames_rx, kBurst);
+  EXPECT_EQ(rx.stats().frames_rx + rx.stats().rx_dropped, kBurst);
+  ASSERT_TRUE(tx.send(makeFrame(0x201, 8)));
+  drain(rx);
+  EXPECT_EQ(rx.stats().frames_rx + rx.stats().rx_dropped, kBurst + 1);
+
+  // A larger buffer holds the whole burst.
+  SocketCanConfig large = cfg();
+  large.rcvbuf_bytes = 1 << 20;
+  SocketCan rx2(large);
+  for (int i = 0; i < kBurst; ++i) ASSERT_TRUE(tx.send(makeFrame(0x202, 8))) << i << ": " << tx.lastError();
+  drain(rx2);
+  EXPECT_EQ(rx2.stats().frames_rx, kBurst);
+  EXPECT_EQ(rx2.stats().rx_dropped, 0);
+}
+
 TEST(SocketCanVm, KernelFiltersPassOnlyTheConfiguredIds) {
   LIWO_REQUIRE_VCAN_OR_SKIP();
   SocketCanConfig c = cfg();

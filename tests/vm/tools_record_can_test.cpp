@@ -118,6 +118,8 @@ TEST(ToolsRecordCan, EveryFrameInTheCandumpLogWithKernelStamps) {
     EXPECT_TRUE(run_ok) << rec.error();
     ASSERT_TRUE(rec.finish()) << rec.error();
     stats = rec.stats();
+    EXPECT_EQ(stats.can.rx_dropped, 0) << "the kernel dropped frames for the recorder: "
+                                       << record::statsText(stats);
 
     std::ifstream in(opt.dir / "wheels.log");
     ASSERT_TRUE(in.good());

@@ -110,6 +110,7 @@ Recorder::Recorder(RecorderOptions options) : opt_(std::move(options)) {
     c.iface = opt_.can_iface;
     c.fd = true;
     c.error_frames = true;
+    c.rcvbuf_bytes = 4 << 20;  // a burst while the disk stalls must wait in the kernel, not be dropped
     can_ = std::make_unique<SocketCan>(c);
   }
   watermark_ns_ = clockNs(CLOCK_REALTIME);
@@ -339,10 +340,10 @@ std::string statsText(const RecorderStats& s) {
         p.rx.errors);
   if (!s.can_iface.empty())
     out += fmt::format(
-        "can {}: {} frames logged, {} error frames (bus-off {}), read errors {}, truncated {}, "
+        "can {}: {} frames logged, kernel drops {}, {} error frames (bus-off {}), read errors {}, truncated {}, "
         "missing timestamps {}, disconnects {}, reconnects {}\n",
-        s.can_iface, s.can_frames, s.can_error_frames, s.can.bus_off, s.can.read_errors, s.can.truncated,
-        s.can.missing_timestamps, s.can.disconnects, s.can.reconnects);
+        s.can_iface, s.can_frames, s.can.rx_dropped, s.can_error_frames, s.can.bus_off, s.can.read_errors,
+        s.can.truncated, s.can.missing_timestamps, s.can.disconnects, s.can.reconnects);
   out += fmt::format("written: {} datagrams, {} CAN frames in {} folder(s), {} flushes\n", s.datagrams_written,
                      s.can_frames, s.parts, s.flushes);
   return out;

@@ -22,6 +22,7 @@ struct SocketCanConfig {
   bool fd = true;                    // CAN_RAW_FD_FRAMES: receive and send CAN FD frames
   bool error_frames = true;          // subscribe to every CAN_ERR_* class
   bool receive_own = false;          // CAN_RAW_RECV_OWN_MSGS: see our own sent frames
+  int rcvbuf_bytes = 0;              // SO_RCVBUF(FORCE); 0: the kernel default (about 200 classic frames)
   int64_t reconnect_interval_ns = 200'000'000;
 };
 
@@ -33,7 +34,7 @@ struct SocketCanStats {
           bus_errors = 0;
   int64_t send_failures = 0, read_errors = 0, truncated = 0, missing_timestamps = 0;
   int64_t disconnects = 0, reconnects = 0, reconnect_attempts = 0;
-  int64_t rx_dropped = 0;  // frames the kernel dropped for us (receive buffer full; SO_RXQ_OVFL), all sockets
+  int64_t rx_dropped = 0;  // frames the kernel dropped for us (receive buffer full; SO_RXQ_OVFL, SO_MEMINFO when drained), all sockets
 };
 
 enum class CanReadStatus { Frame, ErrorFrame, Timeout, Disconnected, Error };

@@ -61,7 +61,7 @@ struct UdpReceiverStats {
   uint64_t bytes = 0;      // payload bytes delivered
   uint64_t batches = 0;    // recvmmsg calls that returned data
   uint64_t kernel_drops =
-      0;                   // dropped by the kernel, socket buffer full (SO_RXQ_OVFL; seen with the next datagram)
+      0;                   // dropped by the kernel, socket buffer full (SO_RXQ_OVFL, and SO_MEMINFO once drained)
   uint64_t oversized = 0;  // longer than max_datagram_bytes (truncated by the kernel), dropped
   uint64_t malformed = 0;  // shorter than min_datagram_bytes, plus what the consumer reports via countMalformed()
   uint64_t wrong_source = 0;  // from an address other than allowed_source, dropped
