@@ -326,9 +326,20 @@ void EstimatorStage::gapOdometry(EstimatorOutput& out) {
   odom.twist_cov = toArray(end_twist_cov_);
   out.odometry = odom;
   last_odom_t_ns_ = odom.t_ns;
-  char note[160];
-  std::snprintf(note, sizeof note, "no sweep for %.1f s: dead reckoning (%s), position sigma %.2f m", dt,
-                use_eta ? "IMU + wheel" : "IMU only", std::sqrt(cov.topLeftCorner<3, 3>().trace()));
+  // Why the wheels were left out, where liwo would use them: the status then says what to look at.
+  char why[96] = "";
+  if (cfg_.mode == Mode::kLiwo && !use_eta) {
+    if (wheel_slipping_)
+      std::snprintf(why, sizeof why, ": wheels slipping");
+    else if (wheel_since_end_.empty())
+      std::snprintf(why, sizeof why, ": no wheel data since the last sweep");
+    else
+      std::snprintf(why, sizeof why, ": wheel data %.2f s behind the IMU or with holes",
+                    static_cast<double>(hr_.t_ns - wheel_since_end_.back().t_ns) * 1e-9);
+  }
+  char note[200];
+  std::snprintf(note, sizeof note, "no sweep for %.1f s: dead reckoning (%s%s), position sigma %.2f m", dt,
+                use_eta ? "IMU + wheel" : "IMU only", why, std::sqrt(cov.topLeftCorner<3, 3>().trace()));
   gap_note_ = note;
   out.message = gap_note_;
 }

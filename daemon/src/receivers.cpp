@@ -493,12 +493,13 @@ void WheelReceiver::run(std::stop_token st, SampleInlet<WheelSample>& inlet) {
   const WheelDecoderStats& d = impl_->decoder.stats();
   const SocketCanStats& c = impl_->can.stats();
   spdlog::info(
-      "can {}: wheel decoder: frames {} samples {} checksum_errors {} counter_repeats {} counter_gaps {} "
+      "can {}: wheel decoder: frames {} samples {} nominal_intervals {} checksum_errors {} counter_repeats {} "
+      "counter_gaps {} "
       "lost_frames {} absurd_jumps {} gaps_restarted {} time_backwards {} short_frames {} no_clock {}; socket: "
       "frames_rx {} rx_dropped {} error_frames {} bus_off {} read_errors {} disconnects {} reconnects {}",
-      impl_->iface, d.frames, d.samples, d.checksum_errors, d.counter_repeats, d.counter_gaps, d.lost_frames,
-      d.absurd_jumps, d.gaps_restarted, d.time_backwards, d.short_frames, impl_->log_no_clock.n, c.frames_rx,
-      c.rx_dropped, c.error_frames, c.bus_off, c.read_errors, c.disconnects, c.reconnects);
+      impl_->iface, d.frames, d.samples, d.nominal_intervals, d.checksum_errors, d.counter_repeats, d.counter_gaps,
+      d.lost_frames, d.absurd_jumps, d.gaps_restarted, d.time_backwards, d.short_frames, impl_->log_no_clock.n,
+      c.frames_rx, c.rx_dropped, c.error_frames, c.bus_off, c.read_errors, c.disconnects, c.reconnects);
 }
 
 }  // namespace liwo::daemon

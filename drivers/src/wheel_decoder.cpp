@@ -10,6 +10,10 @@
 namespace liwo {
 namespace {
 
+// A receive-time outlier at the anchor moves the long-baseline period by its delay over this many frames.
+constexpr int64_t kNominalMinSteps = 256;
+constexpr int64_t kNominalReanchorSteps = 4096;  // follows a slowly changing sender period
+
 uint64_t lowMask(uint32_t n) {
   return n >= 64 ? ~uint64_t{0} : (uint64_t{1} << n) - 1;
 }
@@ -85,6 +89,26 @@ WheelDecoder::WheelDecoder(const DbcDatabase& db, WheelDecoderConfig config) : c
   }
 }
 
+void WheelDecoder::learnNominalPeriod(int64_t t_ns) {
+  if (counter_steps_ <= 0 || anchor_steps_ < 0) {  // counter (re)started: anchor here
+    anchor_t_ns_ = t_ns;
+    anchor_steps_ = 0;
+    return;
+  }
+  anchor_steps_ += counter_steps_;
+  if (anchor_steps_ >= kNominalMinSteps)
+    nominal_period_ns_ = static_cast<double>(t_ns - anchor_t_ns_) / static_cast<double>(anchor_steps_);
+  // The sender changed its period (the short-run estimate is far off): start over rather than mistime pulses.
+  if (nominal_period_ns_ > 0.0 && period_ns_ > 0.0 && std::abs(period_ns_ / nominal_period_ns_ - 1.0) > 0.5) {
+    nominal_period_ns_ = 0.0;
+    anchor_t_ns_ = t_ns;
+    anchor_steps_ = 0;
+  } else if (anchor_steps_ >= kNominalReanchorSteps) {
+    anchor_t_ns_ = t_ns;  // the estimate stays until kNominalMinSteps more
+    anchor_steps_ = 0;
+  }
+}
+
 void WheelDecoder::restart(const CanFrame& f, uint64_t left, uint64_t right) {
   have_prev_ = true;
   prev_t_ns_ = f.t_ns;
@@ -151,6 +175,7 @@ std::optional<WheelSample> WheelDecoder::push(const CanFrame& f) {
     }
     const int64_t ranges =
         timed ? std::max<int64_t>(0, std::llround((frames - 1.0 - static_cast<double>(skipped)) / range)) : 0;
+    counter_steps_ = have_msg_counter_ ? 1 + skipped + ranges * static_cast<int64_t>(mask + 1) : 0;
     if (have_msg_counter_ && (c != ((prev_msg_counter_ + 1) & mask) || ranges > 0)) {
       ++stats_.counter_gaps;
       stats_.lost_frames += skipped + ranges * static_cast<int64_t>(mask + 1);
@@ -161,6 +186,7 @@ std::optional<WheelSample> WheelDecoder::push(const CanFrame& f) {
     have_msg_counter_ = true;
     prev_msg_counter_ = c;
     prev_msg_counter_t_ns_ = f.t_ns;
+    learnNominalPeriod(f.t_ns);
   }
   const double sign_l = dir_l && *dir_l == config_.reverse_value ? -1.0 : 1.0;
   const double sign_r = dir_r && *dir_r == config_.reverse_value ? -1.0 : 1.0;
@@ -193,11 +219,19 @@ std::optional<WheelSample> WheelDecoder::pushPulses(const CanFrame& f, uint64_t 
     restart(f, left, right);
     return std::nullopt;
   }
-  const double dt_s = static_cast<double>(dt_ns) * 1e-9;
+  const bool nominal = nominal_period_ns_ > 0.0 && counter_steps_ > 0;
+  const int64_t interval_ns =
+      nominal ? std::llround(static_cast<double>(counter_steps_) * nominal_period_ns_) : dt_ns;
+  const double dt_s = static_cast<double>(interval_ns) * 1e-9;
   const double dl = static_cast<double>((left - prev_left_) & counter_mask_);
   const double dr = static_cast<double>((right - prev_right_) & counter_mask_);
   WheelSample s;
-  s.t_ns = prev_t_ns_ + dt_ns / 2;  // a mean speed over the interval belongs to its middle
+  // A mean speed over the interval belongs to its middle; sample times still increase through a burst.
+  s.t_ns = std::max(f.t_ns - interval_ns / 2, last_sample_t_ns_ + 1);
+  if (!(dt_s > 0.0)) {
+    restart(f, left, right);
+    return std::nullopt;
+  }
   s.left_mps = dl / config_.ticks_per_rev * std::numbers::pi * config_.left_diameter_m / dt_s;
   s.right_mps = dr / config_.ticks_per_rev * std::numbers::pi * config_.right_diameter_m / dt_s;
   restart(f, left, right);
@@ -207,6 +241,8 @@ std::optional<WheelSample> WheelDecoder::pushPulses(const CanFrame& f, uint64_t 
   }
   s.left_mps *= sign_l;  // the direction of the frame that closes the interval
   s.right_mps *= sign_r;
+  last_sample_t_ns_ = s.t_ns;
+  if (nominal) ++stats_.nominal_intervals;
   ++stats_.samples;
   return s;
 }

@@ -209,6 +209,70 @@ TEST(WheelDecoder, LostFramesBeyondTheCounterRangeAreCountedFromTime) {
   EXPECT_EQ(dec.stats().lost_frames, 118);
 }
 
+// A starved receiver gets frames in bursts: 5 frames held back 80 ms, then stamped within microseconds. Timed by
+// receive times those intervals read as thousands of m/s (absurd, dropped) or as wrong speeds; timed by counter
+// steps at the long-run frame period they are right. A refused frame inside a burst makes a two-step interval.
+TEST(WheelDecoder, ReceiveBurstsDoNotChangeTheSpeed) {
+  const DbcDatabase db = liwoDbc();
+  WheelDecoder dec(db, pulseConfig());
+  PulseSim sim{*db.message("WHEEL_PULSES")};
+  const double v = 10.0, dt = 0.02;
+  const double quantum_mps = std::numbers::pi * 0.66 / 96 / dt;  // one pulse per 20 ms
+  int64_t sent_ns = 1'000'000'000;
+  dec.push(sim.frame(sent_ns));
+  int64_t last_sample_ns = 0;
+  int samples = 0, bursts = 0;
+  double sum_err = 0.0;
+  for (int k = 1; k <= 1500; ++k) {  // 30 s
+    sim.drive(v, v, dt, 96, 0.65, 0.66);
+    sent_ns += 20'000'000;
+    CanFrame f = sim.frame(sent_ns);
+    const int in_burst = k % 50;  // once a second after the first 10 s: frames 1-5 arrive with frame 5
+    const bool burst = k > 500 && in_burst >= 1 && in_burst <= 5;
+    f.t_ns = burst ? sent_ns + (5 - in_burst) * 20'000'000 + in_burst * 4'000 : sent_ns + (k % 3) * 200'000;
+    if (burst && in_burst == 3) {
+      f.data[0] ^= 0x5A;  // bad checksum: refused, its pulses go into the next interval
+      EXPECT_FALSE(dec.push(f).has_value());
+      continue;
+    }
+    const auto s = dec.push(f);
+    ASSERT_TRUE(s.has_value()) << k;
+    EXPECT_GT(s->t_ns, last_sample_ns) << k;
+    last_sample_ns = s->t_ns;
+    EXPECT_NEAR(s->left_mps, v, 1.02 * quantum_mps) << k;
+    EXPECT_NEAR(s->right_mps, v, 1.02 * quantum_mps) << k;
+    sum_err += s->right_mps - v;
+    ++samples;
+    bursts += burst ? 1 : 0;
+  }
+  EXPECT_EQ(bursts, 20 * 4);
+  EXPECT_EQ(dec.stats().absurd_jumps, 0);
+  EXPECT_EQ(dec.stats().checksum_errors, 20);
+  EXPECT_EQ(dec.stats().samples, samples);
+  EXPECT_GE(dec.stats().nominal_intervals, samples - 260);  // receive times only until 256 steps are known
+  EXPECT_NEAR(sum_err / samples, 0.0, 0.01);                // no bias: the distance travelled is kept
+}
+
+// Without a message counter only receive times can time the pulses.
+TEST(WheelDecoder, WithoutAMessageCounterIntervalsAreReceiveTimes) {
+  const DbcDatabase db = liwoDbc();
+  WheelDecoderConfig cfg = pulseConfig();
+  cfg.counter_signal.clear();
+  WheelDecoder dec(db, cfg);
+  PulseSim sim{*db.message("WHEEL_PULSES")};
+  int64_t t = 1'000'000'000;
+  dec.push(sim.frame(t));
+  for (int k = 0; k < 400; ++k) {
+    sim.drive(5, 5, 0.02, 96, 0.65, 0.66);
+    ASSERT_TRUE(dec.push(sim.frame(t += 20'000'000)).has_value());
+  }
+  sim.drive(5, 5, 0.04, 96, 0.65, 0.66);
+  const auto s = dec.push(sim.frame(t += 40'000'000));  // one frame lost: 40 ms by the receive times
+  ASSERT_TRUE(s.has_value());
+  EXPECT_NEAR(s->right_mps, 5.0, std::numbers::pi * 0.66 / 96 / 0.04 * 1.01);
+  EXPECT_EQ(dec.stats().nominal_intervals, 0);
+}
+
 TEST(WheelDecoder, BigEndianSignedSpeeds) {
   const DbcDatabase db = liwoDbc();
   const DbcMessage& m = *db.message("WHEEL_SPEEDS_BE");

@@ -45,18 +45,19 @@ struct WheelDecoderConfig {
 };
 
 struct WheelDecoderStats {
-  int64_t frames = 0;           // frames of the configured message (others are ignored, not counted)
-  int64_t samples = 0;          // WheelSamples produced
-  int64_t short_frames = 0;     // frame too short for a signal, or multiplexor selects another page
-  int64_t time_backwards = 0;   // time not increasing from the previous frame: rejected
-  int64_t absurd_jumps = 0;     // speed above max_speed_mps: rejected (pulse counters restart)
-  int64_t gaps_restarted = 0;   // pulse counters: time gap above max_gap_ns, restarted without a sample
-  int64_t counter_gaps = 0;     // message counter skipped values (lost frames)
-  int64_t lost_frames = 0;      // frames those gaps skipped: modulo the counter's range, plus whole ranges the
-                                // time since the previous counter says passed (at the learned frame period)
-  int64_t counter_repeats = 0;  // message counter repeated (within half a counter range of time): frame dropped
-  int64_t checksums_seen = 0;   // frames that carried the checksum signal
-  int64_t checksum_errors = 0;  // frames whose checksum did not match: dropped
+  int64_t frames = 0;             // frames of the configured message (others are ignored, not counted)
+  int64_t samples = 0;            // WheelSamples produced
+  int64_t short_frames = 0;       // frame too short for a signal, or multiplexor selects another page
+  int64_t time_backwards = 0;     // time not increasing from the previous frame: rejected
+  int64_t absurd_jumps = 0;       // speed above max_speed_mps: rejected (pulse counters restart)
+  int64_t gaps_restarted = 0;     // pulse counters: time gap above max_gap_ns, restarted without a sample
+  int64_t counter_gaps = 0;       // message counter skipped values (lost frames)
+  int64_t lost_frames = 0;        // frames those gaps skipped: modulo the counter's range, plus whole ranges the
+                                  // time since the previous counter says passed (at the learned frame period)
+  int64_t counter_repeats = 0;    // message counter repeated (within half a counter range of time): frame dropped
+  int64_t checksums_seen = 0;     // frames that carried the checksum signal
+  int64_t checksum_errors = 0;    // frames whose checksum did not match: dropped
+  int64_t nominal_intervals = 0;  // pulse samples timed by counter steps x the long-run frame period
 };
 
 class WheelDecoder {
@@ -65,7 +66,9 @@ class WheelDecoder {
   WheelDecoder(const DbcDatabase& db, WheelDecoderConfig config);
   bool matches(const CanFrame& f) const { return !f.error && !f.rtr && f.id == id_ && f.extended == extended_; }
   // A sample for a matching, plausible frame. Pulse counters give none on the first frame (and after a
-  // restart); their sample is the mean speed between two frames, stamped at the middle of that interval.
+  // restart); their sample is the mean speed between two frames, stamped at the middle of that interval. With a
+  // message counter, once the frame period is known over a long baseline, the interval is the counter steps times
+  // that period rather than the difference of receive times (a burst of late frames would read as absurd speeds).
   std::optional<WheelSample> push(const CanFrame& f);
   const WheelDecoderStats& stats() const { return stats_; }
   uint32_t messageId() const { return id_; }
@@ -95,6 +98,13 @@ class WheelDecoder {
   uint64_t prev_msg_counter_ = 0;
   int64_t prev_msg_counter_t_ns_ = 0;  // receive time of the frame that carried prev_msg_counter_
   double period_ns_ = 0.0;             // frame period, learned from consecutive counters (0: not yet)
+  // Pulse intervals in frame periods, from the message counter: receive times jitter (a starved receiver
+  // gets frames in bursts), the sender's schedule does not. 0: unknown (no counter, or it restarted).
+  int64_t counter_steps_ = 0;
+  int64_t anchor_t_ns_ = 0, anchor_steps_ = -1;  // long-baseline period: receive time and steps since an anchor
+  double nominal_period_ns_ = 0.0;               // (t - anchor_t) / steps over >= kNominalMinSteps; 0: not yet
+  int64_t last_sample_t_ns_ = 0;
+  void learnNominalPeriod(int64_t t_ns);
 };
 
 // liwo sum8 checksum of a frame whose checksum occupies byte `checksum_byte`: (id & 0xFF) + ((id >> 8) & 0xFF)
