@@ -634,9 +634,16 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   res.state.begin = b.toState();
   res.state.end = e.toState();
   if (usesWheel(cfg_.mode) && preint) {  // slip test of the wheel against the solution (wheel_slip.hpp)
+    SweepYaw yaw;  // the gyro's turn about the wheel z axis over the sweep, at the solved bias
+    yaw.t_begin_ns = preint->tBeginNs();
+    yaw.t_end_ns = preint->tEndNs();
+    yaw.gyro_yaw_rad =
+        preint->T_imu_wheel().linear().col(2).dot(so3::logQ(preint->delta().correctedGamma(res.state.end.bg)));
+    yaw.valid = preint->stats().valid;
     const WheelSlipCheck slip = checkWheelSlip(wheel_slip_, res.state.end, wheel, preint->gyroAtEnd(),
-                                               preint->T_imu_wheel(), cfg_.inertial, cfg_.wheel_slip);
+                                               preint->T_imu_wheel(), cfg_.inertial, cfg_.wheel_slip, yaw);
     rep.wheel_chi2 = slip.chi2;
+    rep.wheel_yaw_chi2 = slip.yaw_chi2;
     rep.wheel_slip = slip.slipping;
     if (slip.slipping) ++counters_.wheel_slip_sweeps;
   }

@@ -2,6 +2,7 @@
 // residual, its statistics under pure noise match chi-square(3), and the hysteresis enters/leaves as configured.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 #include <vector>
 
@@ -123,6 +124,93 @@ TEST(CoreWheelSlip, CheckUsesTheWheelSampleAtTheEndAndSkipsWithoutOne) {
   EXPECT_NEAR(c.chi2, (1.5 / 0.05) * (1.5 / 0.05), 1e-6);
   EXPECT_TRUE(c.slipping);
   EXPECT_TRUE(s.slipping);
+}
+
+TEST(CoreWheelSlip, WheelYawIsTheIntegralOfTheSpeedDifference) {
+  // 0.16 m/s faster on the right over a 1.6 m track: 0.1 rad/s, sampled at 50 Hz around [1.0, 1.1] s.
+  std::vector<WheelSample> w;
+  for (int k = 0; k <= 10; ++k) w.push_back({980'000'000 + k * 20'000'000, 4.0, 4.16});
+  const auto yaw = wheelYawRad(w, 1'000'000'000, 1'100'000'000, 1.6, 200'000'000);
+  ASSERT_TRUE(yaw.has_value());
+  EXPECT_NEAR(*yaw, 0.01, 1e-12);
+  // A ramp of the difference: the trapezoids are exact for a linear rate (0.1 -> 0.3 rad/s: mean 0.2).
+  for (size_t k = 0; k < w.size(); ++k) {
+    const double rate = 0.1 + 2.0 * (1e-9 * static_cast<double>(w[k].t_ns) - 1.0);  // rad/s
+    w[k].right_mps = w[k].left_mps + 1.6 * rate;
+  }
+  EXPECT_NEAR(*wheelYawRad(w, 1'000'000'000, 1'100'000'000, 1.6, 200'000'000), 0.02, 1e-12);
+  // Not covered, a hole inside, no track: nothing.
+  EXPECT_FALSE(wheelYawRad(w, 1'000'000'000, 1'500'000'000, 1.6, 200'000'000).has_value());
+  std::vector<WheelSample> holed = {w.front(), w.back()};
+  holed.front().t_ns = 700'000'000;
+  holed.back().t_ns = 1'400'000'000;
+  EXPECT_FALSE(wheelYawRad(holed, 1'000'000'000, 1'100'000'000, 1.6, 200'000'000).has_value());
+  EXPECT_FALSE(wheelYawRad(w, 1'000'000'000, 1'100'000'000, 0.0, 200'000'000).has_value());
+}
+
+// One wheel slipping 15 % at 4 m/s: the mean speed is off by 0.3 m/s (chi2 36, far below the speed test's enter
+// threshold) but the wheels' yaw runs 0.0375 rad per 0.1 s sweep ahead of the gyro. The yaw window sees it in its
+// second sweep; the same drive with the gyro agreeing never does; the slip ends after exit_sweeps agreeing sweeps.
+TEST(CoreWheelSlip, YawTestCatchesOneWheelSlippingThatTheSpeedTestMisses) {
+  InertialTermsConfig inertial;
+  inertial.track_width_m = 1.6;
+  const WheelSlipConfig cfg;  // sigma 0.013 rad, enter 50, exit 16, window 3
+  const double v = 4.0, slip = 0.15;
+  const auto run = [&](bool slipping_wheel, int sweeps, WheelSlipState& s, std::vector<WheelSlipCheck>* out) {
+    for (int k = 0; k < sweeps; ++k) {
+      const int64_t t0 = 1'000'000'000 + static_cast<int64_t>(k) * 100'000'000, t1 = t0 + 100'000'000;
+      const double left = slipping_wheel ? v * (1.0 + slip) : v;
+      std::vector<WheelSample> w;
+      for (int i = -1; i <= 6; ++i) w.push_back({t0 + i * 20'000'000, left, v});
+      NavState x = driving(v, 0.0);
+      x.t_ns = t1;
+      x.bg.setZero();
+      SweepYaw yaw{t0, t1, 0.0, true};  // driving straight: the gyro sees no turn
+      out->push_back(checkWheelSlip(s, x, w, x.bg, Eigen::Isometry3d::Identity(), inertial, cfg, yaw));
+    }
+  };
+  std::vector<WheelSlipCheck> c;
+  WheelSlipState s;
+  run(false, 5, s, &c);
+  for (const WheelSlipCheck& r : c) {
+    EXPECT_TRUE(r.evaluated);
+    EXPECT_NEAR(r.yaw_chi2, 0.0, 1e-12);
+    EXPECT_FALSE(r.slipping);
+  }
+  c.clear();
+  run(true, 3, s, &c);
+  EXPECT_LT(c[0].chi2, cfg.enter_chi2);                      // the speed test alone would not enter
+  EXPECT_NEAR(c[0].chi2, (0.3 / 0.05) * (0.3 / 0.05), 1.0);  // the mean speed is off by slip * v / 2
+  const double per_sweep = slip * v / 1.6 * 0.1;             // rad
+  EXPECT_NEAR(c[0].yaw_chi2, std::pow(per_sweep / 0.013, 2), 1e-6);
+  EXPECT_FALSE(c[0].slipping);  // 8.3: one sweep is not yet evidence
+  EXPECT_NEAR(c[1].yaw_chi2, std::pow(2 * per_sweep / 0.013, 2), 1e-6);
+  EXPECT_FALSE(c[1].slipping);  // 33
+  EXPECT_NEAR(c[2].yaw_chi2, std::pow(3 * per_sweep / 0.013, 2), 1e-6);
+  EXPECT_TRUE(c[2].slipping);  // 75 > 50
+  c.clear();
+  run(false, 6, s, &c);  // the window forgets the slip sweep by sweep: below yaw_exit_chi2 from the second on
+  EXPECT_NEAR(c[0].yaw_chi2, std::pow(2 * per_sweep / 0.013, 2), 1e-6);
+  EXPECT_TRUE(c[0].slipping);   // 33: not agreeing
+  EXPECT_TRUE(c[2].slipping);   // 8.3 and 0: 2 agreeing sweeps
+  EXPECT_FALSE(c[3].slipping);  // 3 in a row
+  EXPECT_FALSE(c[5].slipping);
+  // Without the yaw test the same slip is never entered.
+  WheelSlipConfig off = cfg;
+  off.yaw_test = false;
+  WheelSlipState s2;
+  for (int k = 0; k < 5; ++k) {
+    const int64_t t0 = 1'000'000'000 + k * 100'000'000;
+    std::vector<WheelSample> w;
+    for (int i = -1; i <= 6; ++i) w.push_back({t0 + i * 20'000'000, v * (1.0 + slip), v});
+    NavState x = driving(v, 0.0);
+    x.t_ns = t0 + 100'000'000;
+    x.bg.setZero();
+    const WheelSlipCheck r = checkWheelSlip(s2, x, w, x.bg, Eigen::Isometry3d::Identity(), inertial, off,
+                                            SweepYaw{t0, t0 + 100'000'000, 0.0, true});
+    EXPECT_EQ(r.yaw_chi2, 0.0);
+    EXPECT_FALSE(r.slipping);
+  }
 }
 
 }  // namespace

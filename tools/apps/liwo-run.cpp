@@ -55,7 +55,8 @@ class RunOutput {
       csv_.open(timing);
       if (!csv_) throw std::runtime_error(timing + ": cannot open for writing");
       csv_ << "t,total_ms,preprocess_ms,associate_ms,solve_ms,map_update_ms,accepted,status,residuals,"
-              "outer_iterations,solver_iterations,degeneracy,final_cost,budget_exceeded\n";
+              "outer_iterations,solver_iterations,degeneracy,final_cost,budget_exceeded,wheel_chi2,wheel_yaw_chi2,"
+              "wheel_slip\n";
     }
     traj_ << "# liwo-run " << liwo::modeName(mode) << " on " << input << ": t x y z qx qy qz qw\n";
   }
@@ -75,11 +76,12 @@ class RunOutput {
     }
     if (csv_.is_open()) {
       const liwo::SweepReport& p = r.report;
-      csv_ << fmt::format("{:.9f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{},{},{},{},{},{:.3f},{:.6g},{}\n", t_s,
-                          ms(p.total_ns), ms(p.preprocess_ns), ms(p.associate_ns), ms(p.solve_ns),
-                          ms(p.map_update_ns), r.accepted ? 1 : 0, liwo::statusName(r.status), p.residuals,
-                          p.outer_iterations, p.solver_iterations, p.degeneracy_min_eigenvalue, p.final_cost,
-                          p.budget_exceeded ? 1 : 0);
+      csv_ << fmt::format(
+          "{:.9f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{},{},{},{},{},{:.3f},{:.6g},{},{:.4g},{:.4g},{}\n", t_s,
+          ms(p.total_ns), ms(p.preprocess_ns), ms(p.associate_ns), ms(p.solve_ns), ms(p.map_update_ns),
+          r.accepted ? 1 : 0, liwo::statusName(r.status), p.residuals, p.outer_iterations, p.solver_iterations,
+          p.degeneracy_min_eigenvalue, p.final_cost, p.budget_exceeded ? 1 : 0, p.wheel_chi2, p.wheel_yaw_chi2,
+          p.wheel_slip ? 1 : 0);
     }
     if (tty_) {
       if (total > 0) {
@@ -182,6 +184,7 @@ int main(int argc, char** argv) {
           format == "kaist" ? liwo::import::openKaistDataset(input) : liwo::import::openNcltDataset(input);
       cfg.extrinsics.T_imu_lidar = ds.T_imu_lidar;
       cfg.extrinsics.T_imu_wheel = ds.T_imu_wheel;
+      if (ds.track_width_m > 0.0) cfg.inertial.track_width_m = ds.track_width_m;
       liwo::Estimator est(cfg, steadyNowNs);
       std::size_t next_imu = 0, next_wheel = 0;
       liwo::Sweep sweep;
@@ -202,6 +205,7 @@ int main(int argc, char** argv) {
       liwo::RecordingReader rec(input);
       // The recording says where its sensors sit and which way gravity points; the config keeps the rest.
       cfg.extrinsics = liwo::recordingExtrinsics(rec.manifest());
+      if (rec.manifest().wheel.track_width_m > 0.0) cfg.inertial.track_width_m = rec.manifest().wheel.track_width_m;
       liwo::Estimator est(cfg, steadyNowNs);
       const auto& imu = rec.imu();
       const auto& wheel = rec.wheel();

@@ -171,15 +171,23 @@ EstimatorConfig parseEstimatorConfig(const std::string& yaml_text, const std::st
                                {"consistency_sigma_q_rad", D(lm.consistency_sigma_q_rad, 0, kBig)},
                                {"cv_sigma_p_m", D(lm.cv_sigma_p_m, 0, kBig)},
                                {"cv_sigma_q_rad", D(lm.cv_sigma_q_rad, 0, kBig)}})},
-       {"wheel_slip", section({{"enabled", B(ws.enabled)},
-                               {"enter_chi2", D(ws.enter_chi2, 0, kBig)},
-                               {"exit_chi2", D(ws.exit_chi2, 0, kBig)},
-                               {"exit_sweeps", I(ws.exit_sweeps, 1, 1000)}})},
+       {"wheel_slip",
+        section({{"enabled", B(ws.enabled)},
+                 {"enter_chi2", D(ws.enter_chi2, 0, kBig)},
+                 {"exit_chi2", D(ws.exit_chi2, 0, kBig)},
+                 {"exit_sweeps", I(ws.exit_sweeps, 1, 1000)},
+                 {"yaw_test", B(ws.yaw_test)},
+                 {"yaw_sigma_rad", D(ws.yaw_sigma_rad, 1e-6, kBig)},
+                 {"yaw_enter_chi2", D(ws.yaw_enter_chi2, 0, kBig)},
+                 {"yaw_exit_chi2", D(ws.yaw_exit_chi2, 0, kBig)},
+                 {"yaw_window_sweeps", I(ws.yaw_window_sweeps, 1, WheelSlipConfig::kMaxYawWindow)}})},
        {"guard", section({{"max_sweep_duration_s", Ns(gu.max_sweep_duration_ns, 0, 100, true)},
                           {"max_time_gap_s", Ns(gu.max_time_gap_ns, 0, 1e6, true)},
                           {"min_points", Z(gu.min_points, 0, 10'000'000)}})}});
   if (pp.max_range_m <= pp.min_range_m) c.fail("preprocess.max_range_m", "must be > preprocess.min_range_m");
   if (ws.exit_chi2 > ws.enter_chi2) c.fail("wheel_slip.exit_chi2", "must be <= wheel_slip.enter_chi2");
+  if (ws.yaw_exit_chi2 > ws.yaw_enter_chi2)
+    c.fail("wheel_slip.yaw_exit_chi2", "must be <= wheel_slip.yaw_enter_chi2");
   if (li.min_neighbours > li.neighbours) c.fail("lidar.min_neighbours", "must be <= lidar.neighbours");
   return cfg;
 }

@@ -36,6 +36,7 @@ struct SweepReport {
   // liwo: squared whitened wheel-velocity residual at the end state (chi-square, 3 dof; 0 when not evaluated) and
   // whether the wheel is declared slipping after this sweep (then the next sweeps run without wheel terms).
   double wheel_chi2 = 0.0;
+  double wheel_yaw_chi2 = 0.0;  // the yaw test's statistic (WheelSlipConfig::yaw_*); 0 when not evaluated
   bool wheel_slip = false;
 };
 
