@@ -24,6 +24,7 @@ struct RunResult {
   double ate_m = 0.0;
   uint64_t slip_sweeps = 0;
   uint64_t slip_sweeps_in_events = 0;  // flagged sweeps ending inside a scripted slip (+0.5 s)
+  uint64_t slip_sweeps_one_wheel = 0;  // flagged sweeps in the left wheel's 15 % slip at 22-24 s (+0.5 s)
 };
 
 bool inSlipEvent(double t_s) {
@@ -49,13 +50,15 @@ class CoreSlip : public ::testing::Test {
   }
   static void TearDownTestSuite() { fs::remove_all(dir_); }
 
-  static RunResult run(bool handle_slip) {
+  static RunResult run(bool handle_slip, bool yaw_test = true, Mode mode = Mode::kLiwo) {
     const eval::Trajectory gt = eval::readTum(dir_ / "ground_truth.tum");  // starts at the scene's t = 0
     RecordingReader rec(dir_);
     EstimatorConfig cfg;
-    cfg.mode = Mode::kLiwo;
+    cfg.mode = mode;
     cfg.extrinsics = recordingExtrinsics(rec.manifest());
+    cfg.inertial.track_width_m = rec.manifest().wheel.track_width_m;
     cfg.wheel_slip.enabled = handle_slip;
+    cfg.wheel_slip.yaw_test = yaw_test;
     Estimator est(cfg);
     const auto& imu = rec.imu();
     const auto& wheel = rec.wheel();
@@ -70,7 +73,9 @@ class CoreSlip : public ::testing::Test {
       if (!r.accepted || r.status == EstimatorStatus::kInitialising) continue;
       const double t_s = 1e-9 * static_cast<double>(sweep.t_end_ns);
       traj.push_back({t_s, r.state.end.p, r.state.end.q});  // the IMU pose, as liwo-run writes it
-      if (r.report.wheel_slip && inSlipEvent(t_s - gt.front().t_s)) ++out.slip_sweeps_in_events;
+      const double t_scene_s = t_s - gt.front().t_s;
+      if (r.report.wheel_slip && inSlipEvent(t_scene_s)) ++out.slip_sweeps_in_events;
+      if (r.report.wheel_slip && t_scene_s >= 22.0 && t_scene_s <= 24.5) ++out.slip_sweeps_one_wheel;
     }
     out.slip_sweeps = est.counters().wheel_slip_sweeps;
     out.ate_m = eval::evaluate(gt, traj, eval::EvalOptions{}).ate.trans_m.rmse;
@@ -92,6 +97,24 @@ TEST_F(CoreSlip, HandlingSlipBeatsIgnoringIt) {
   EXPECT_LT(on.ate_m, 0.5 * off.ate_m);
   EXPECT_GT(on.slip_sweeps_in_events, 0u);
   EXPECT_GE(on.slip_sweeps_in_events, on.slip_sweeps / 2);  // most flags fall inside the scripted events
+}
+
+// One wheel slipping 15 % at 4 m/s moves the mean speed by only 0.3 m/s, below the speed test's threshold; the
+// yaw test (the wheels' yaw against the gyro's) catches it, and with it liwo beats lio on this scene.
+TEST_F(CoreSlip, YawTestCatchesTheOneWheelSlipAndLiwoBeatsLio) {
+  const RunResult yaw = run(true, true);
+  const RunResult speed_only = run(true, false);
+  const RunResult lio = run(true, true, Mode::kLio);
+  std::printf(
+      "slip scene %.0f s: ATE liwo %.4f m (yaw test, %lu sweeps flagged in the one-wheel slip), %.4f m "
+      "(speed test only, %lu), lio %.4f m\n",
+      kDurationS, yaw.ate_m, static_cast<unsigned long>(yaw.slip_sweeps_one_wheel), speed_only.ate_m,
+      static_cast<unsigned long>(speed_only.slip_sweeps_one_wheel), lio.ate_m);
+  EXPECT_GT(yaw.slip_sweeps_one_wheel, 5u);
+  EXPECT_EQ(speed_only.slip_sweeps_one_wheel, 0u);
+  EXPECT_LT(yaw.ate_m, speed_only.ate_m);
+  EXPECT_LT(yaw.ate_m, lio.ate_m);
+  EXPECT_EQ(lio.slip_sweeps, 0u);  // lio has no wheel to test
 }
 
 }  // namespace
