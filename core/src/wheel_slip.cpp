@@ -25,27 +25,21 @@ double wheelVelocityChi2(const NavState& x, const WheelSample& wheel, const Eige
 
 std::optional<double> wheelYawRad(std::span<const WheelSample> wheel, int64_t t0_ns, int64_t t1_ns,
                                   double track_width_m, int64_t max_gap_ns) {
-  if (wheel.empty() || !(track_width_m > 0.0) || t1_ns <= t0_ns) return std::nullopt;
-  if (wheel.front().t_ns > t0_ns + max_gap_ns || wheel.back().t_ns < t1_ns - max_gap_ns) return std::nullopt;
+  if (!(track_width_m > 0.0) || t1_ns <= t0_ns) return std::nullopt;
+  // The rates at the ends, interpolated (held just beyond the data): nothing when the data do not reach them.
+  const std::optional<WheelSample> w0 = wheelAt(wheel, t0_ns, max_gap_ns), w1 = wheelAt(wheel, t1_ns, max_gap_ns);
+  if (!w0 || !w1) return std::nullopt;
   const auto diff = [](const WheelSample& w) { return w.right_mps - w.left_mps; };
-  // Rate at t from the bracketing samples (held beyond the ends), then trapezoids between knots.
   auto it = std::lower_bound(wheel.begin(), wheel.end(), t0_ns,
                              [](const WheelSample& w, int64_t t) { return w.t_ns < t; });
-  const auto at = [&](int64_t t, std::span<const WheelSample>::iterator next) {
-    if (next == wheel.begin()) return diff(wheel.front());
-    if (next == wheel.end()) return diff(wheel.back());
-    const WheelSample& a = *(next - 1);
-    const WheelSample& b = *next;
-    const double f = static_cast<double>(t - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
-    return (1.0 - f) * diff(a) + f * diff(b);
-  };
   // A hole: consecutive samples further apart than max_gap_ns around any part of [t0, t1].
   for (auto j = it == wheel.begin() ? it + 1 : it; j != wheel.end(); ++j) {
     if (j->t_ns - (j - 1)->t_ns > max_gap_ns) return std::nullopt;
     if (j->t_ns >= t1_ns) break;
   }
+  // Trapezoids between the ends and the samples inside.
   int64_t t = t0_ns;
-  double v = at(t0_ns, it), integral = 0.0;
+  double v = diff(*w0), integral = 0.0;
   for (; it != wheel.end() && it->t_ns < t1_ns; ++it) {
     if (it->t_ns <= t) continue;
     const double vn = diff(*it);
@@ -53,8 +47,7 @@ std::optional<double> wheelYawRad(std::span<const WheelSample> wheel, int64_t t0
     t = it->t_ns;
     v = vn;
   }
-  const double v1 = at(t1_ns, it);
-  integral += 0.5 * (v + v1) * 1e-9 * static_cast<double>(t1_ns - t);
+  integral += 0.5 * (v + diff(*w1)) * 1e-9 * static_cast<double>(t1_ns - t);
   return integral / track_width_m;
 }
 
