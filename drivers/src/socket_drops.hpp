@@ -30,4 +30,10 @@ void accountDrops(uint32_t now, uint32_t* seen, Total* total) {
   *seen = now;
 }
 
+// For a socket just found empty: the counter now, accounted as above (nothing if the kernel does not tell).
+template <typename Total>
+void accountDropsNow(int fd, uint32_t* seen, Total* total) {
+  if (uint32_t now = 0; socketDropsNow(fd, &now)) accountDrops(now, seen, total);
+}
+
 }  // namespace liwo::detail

@@ -243,8 +243,7 @@ CanReadStatus SocketCan::read(CanFrame& out, int timeout_ms) {
   pollfd p{fd_, POLLIN, 0};
   const int pr = ::poll(&p, 1, timeout_ms);
   if (pr == 0 || (pr < 0 && errno == EINTR)) {
-    if (uint32_t d = 0; detail::socketDropsNow(fd_, &d))
-      detail::accountDrops(d, &rxq_ovfl_seen_, &stats_.rx_dropped);
+    detail::accountDropsNow(fd_, &rxq_ovfl_seen_, &stats_.rx_dropped);
     return CanReadStatus::Timeout;
   }
   if (pr < 0) {
@@ -265,8 +264,7 @@ CanReadStatus SocketCan::read(CanFrame& out, int timeout_ms) {
   if (n < 0) {
     const int e = errno;
     if (e == EAGAIN || e == EWOULDBLOCK || e == EINTR) {
-      if (uint32_t d = 0; detail::socketDropsNow(fd_, &d))  // drained: drops at a burst's end too
-        detail::accountDrops(d, &rxq_ovfl_seen_, &stats_.rx_dropped);
+      detail::accountDropsNow(fd_, &rxq_ovfl_seen_, &stats_.rx_dropped);  // drained: a burst's end too
       return CanReadStatus::Timeout;
     }
     if (isLinkError(e)) {

@@ -157,8 +157,7 @@ std::span<const UdpDatagram> UdpReceiver::receive(int timeout_ms) {
     return {};
   }
   if (!(p[0].revents & POLLIN)) {
-    if (uint32_t d = 0; detail::socketDropsNow(fd_.get(), &d))  // idle: drops at a burst's end too
-      detail::accountDrops(d, &last_ovfl_, &stats_.kernel_drops);
+    detail::accountDropsNow(fd_.get(), &last_ovfl_, &stats_.kernel_drops);  // idle: a burst's end too
     return {};
   }
 
@@ -180,8 +179,8 @@ std::span<const UdpDatagram> UdpReceiver::receive(int timeout_ms) {
   if (got < 0) {
     if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) {
       ++stats_.errors;
-    } else if (uint32_t d = 0; detail::socketDropsNow(fd_.get(), &d)) {  // drained: drops at a burst's end too
-      detail::accountDrops(d, &last_ovfl_, &stats_.kernel_drops);
+    } else {
+      detail::accountDropsNow(fd_.get(), &last_ovfl_, &stats_.kernel_drops);  // drained: a burst's end too
     }
     return {};
   }
