@@ -42,7 +42,7 @@ void readEstimatorSection(const YAML::Node& root, Config& cfg, std::vector<Confi
     YAML::Node copy(YAML::NodeType::Map);
     for (const auto& kv : section) {
       const std::string k = kv.first.IsScalar() ? kv.first.Scalar() : std::string();
-      if (k == "mode" || k == "extrinsics") {
+      if (k == "mode" || k == "extrinsics" || k == "noise") {
         errors.push_back({"estimator." + k, "not allowed here: liwod takes " + k + " from the top-level '" + k +
                                                 "' key (one source of truth for all sensors)"});
         continue;

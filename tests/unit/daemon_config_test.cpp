@@ -418,6 +418,7 @@ TEST_F(DaemonConfigTest, EstimatorSectionErrorsNameTheKey) {
   expectError(kLio + "estimator: {mode: lidar}\n", "estimator.mode", "top-level 'mode'");
   expectError(kLio + "estimator: {extrinsics: {T_imu_lidar: [0, 0, 0, 0, 0, 0, 1]}}\n", "estimator.extrinsics",
               "not allowed here");
+  expectError(kLio + "estimator: {noise: {gyro_noise_density: 0.001}}\n", "estimator.noise", "top-level 'noise'");
   expectError(kLio + "estimator: {preprocess: {voxel_sise_m: 1}}\n", "estimator.preprocess.voxel_sise_m",
               "unknown key");
   expectError(kLio + "estimator: {lidar: {huber_m: -1}}\n", "estimator.lidar.huber_m", "must be >");

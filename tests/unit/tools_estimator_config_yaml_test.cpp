@@ -36,6 +36,16 @@ TEST(EstimatorConfigYaml, ParsesValuesAndUnits) {
   EXPECT_EQ(parseEstimatorConfig("", "t.yaml").mode, Mode::kLidar);
   EXPECT_EQ(parseEstimatorConfig("solver: {backend: lm}", "t.yaml").solver.backend, SolverBackend::kLm);
   EXPECT_EQ(parseEstimatorConfig("solver: {backend: ceres}", "t.yaml").solver.backend, SolverBackend::kCeres);
+  const ImuWheelNoise n = parseEstimatorConfig(
+                              "noise: {acc_noise_density: 0.002, gyro_noise_density: 0.00017, "
+                              "acc_bias_random_walk: 0.0003, gyro_bias_random_walk: 2e-5}",
+                              "t.yaml")
+                              .preintegration.noise;
+  EXPECT_DOUBLE_EQ(n.acc_noise_density, 0.002);
+  EXPECT_DOUBLE_EQ(n.gyro_noise_density, 0.00017);
+  EXPECT_DOUBLE_EQ(n.acc_bias_rw, 0.0003);
+  EXPECT_DOUBLE_EQ(n.gyro_bias_rw, 2e-5);
+  EXPECT_DOUBLE_EQ(n.wheel_speed_sigma_mps, ImuWheelNoise{}.wheel_speed_sigma_mps);  // untouched
 }
 
 TEST(EstimatorConfigYaml, ErrorsNameTheKey) {
@@ -52,6 +62,8 @@ TEST(EstimatorConfigYaml, ErrorsNameTheKey) {
   EXPECT_NE(errorOf("extrinsics: {T_imu_lidar: [1, 2]}").find("extrinsics.T_imu_lidar"), std::string::npos);
   EXPECT_NE(errorOf("lidar: [1, 2").find("YAML syntax error"), std::string::npos);
   EXPECT_NE(errorOf("lidar: 3").find("lidar: expected a mapping"), std::string::npos);
+  EXPECT_NE(errorOf("noise: {gyro_noise_density: 0}").find("noise.gyro_noise_density: must be > 0"),
+            std::string::npos);
 }
 
 }  // namespace

@@ -120,6 +120,7 @@ EstimatorConfig parseEstimatorConfig(const std::string& yaml_text, const std::st
   LidarModeConfig& lm = cfg.lidar_mode;
   InputGuardConfig& gu = cfg.guard;
   WheelSlipConfig& ws = cfg.wheel_slip;
+  ImuWheelNoise& nz = cfg.preintegration.noise;
   const auto section = [&](std::map<std::string, H> keys) -> H {
     return [&c, keys](const YAML::Node& n, const std::string& k) { readSection(c, n, k, keys); };
   };
@@ -181,6 +182,11 @@ EstimatorConfig parseEstimatorConfig(const std::string& yaml_text, const std::st
                  {"yaw_enter_chi2", D(ws.yaw_enter_chi2, 0, kBig)},
                  {"yaw_exit_chi2", D(ws.yaw_exit_chi2, 0, kBig)},
                  {"yaw_window_sweeps", I(ws.yaw_window_sweeps, 1, WheelSlipConfig::kMaxYawWindow)}})},
+       // IMU noise under the same names as liwod's top-level noise section (liwod takes it from there).
+       {"noise", section({{"acc_noise_density", D(nz.acc_noise_density, 0, 10)},
+                          {"gyro_noise_density", D(nz.gyro_noise_density, 0, 1)},
+                          {"acc_bias_random_walk", D(nz.acc_bias_rw, 0, 10)},
+                          {"gyro_bias_random_walk", D(nz.gyro_bias_rw, 0, 1)}})},
        {"guard", section({{"max_sweep_duration_s", Ns(gu.max_sweep_duration_ns, 0, 100, true)},
                           {"max_time_gap_s", Ns(gu.max_time_gap_ns, 0, 1e6, true)},
                           {"min_points", Z(gu.min_points, 0, 10'000'000)}})}});
