@@ -254,6 +254,7 @@ struct ImuReceiver::Impl {
   uint64_t lost_seen = 0;
   uint64_t jumps_seen = 0;
   uint64_t reanchors_seen = 0;
+  double rate_seen = 1.0;
   RateLimit log_socket, log_malformed, log_dropped, log_lost, log_error;
 };
 
@@ -306,6 +307,16 @@ void ImuReceiver::Impl::poll(SampleInlet<ImuSample>& inlet) {
     if (const uint64_t r = clock.reanchors(); r != reanchors_seen) {
       reanchors_seen = r;
       spdlog::warn("imu: host clock (CLOCK_REALTIME) stepped; estimator clock re-anchored ({} so far)", r);
+    }
+    if (const double rate = clock.rate(); (rate == 1.0) != (rate_seen == 1.0)) {
+      rate_seen = rate;
+      if (rate != 1.0)
+        spdlog::info(
+            "imu: sensor time runs at {:.3f}x the host clock (a replay at that rate with the recorded "
+            "sensor times); CAN and LiDAR stamps follow it",
+            rate);
+      else
+        spdlog::info("imu: sensor time runs with the host clock again");
     }
     s->t_ns += time_offset_ns;
     inlet.push(*s);
@@ -390,6 +401,7 @@ struct WheelReceiver::Impl {
       : clock(c),
         needs_clock(usesImu(cfg.mode)),
         time_offset_ns(cfg.can.time_offset_ns),
+        pulse_kind(cfg.can.kind == WheelKind::kPulse),
         iface(cfg.can.iface),
         decoder(makeWheelDecoder(cfg.can)),
         can(openCan(cfg.can, decoder)) {}
@@ -400,6 +412,7 @@ struct WheelReceiver::Impl {
   const SensorClock& clock;
   const bool needs_clock;
   const int64_t time_offset_ns;
+  const bool pulse_kind;  // speeds timed by the host's receive stamps (the speed kind carries its own)
   const std::string iface;
   WheelDecoder decoder;
   SocketCan can;
@@ -441,6 +454,12 @@ void WheelReceiver::Impl::frame(SampleInlet<WheelSample>& inlet) {
       return;
     }
     s->t_ns = clock.toSensor(s->t_ns);
+    // Pulse speeds are distance per host second; the estimator wants them per sensor second (differs only in a
+    // replay at rate != 1 with the recorded sensor times).
+    if (const double rate = clock.rate(); pulse_kind && rate != 1.0) {
+      s->left_mps /= rate;
+      s->right_mps /= rate;
+    }
   }
   s->t_ns += time_offset_ns;
   inlet.push(*s);

@@ -3,6 +3,7 @@
 // clock, and re-anchors at once on steps of the host clock.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdint>
 #include <liwo/daemon/receivers.hpp>
 #include <random>
@@ -58,6 +59,7 @@ TEST(SensorClock, JitterDoesNotMoveIt) {
     feed(c, kHost0 + i * kMs, delay);
     if (i >= 1) {
       ASSERT_EQ(c.offsetNs(), kTrueOffset - min_delay) << "sample " << i;
+      ASSERT_EQ(c.rate(), 1.0) << "sample " << i << ": jitter read as a skew";
     }
   }
 }
@@ -145,6 +147,55 @@ TEST(SensorClock, LongSilenceForgetsTheOldWindow) {
   feed(c, kHost0 + 10 * kSec, 4 * kMs);
   EXPECT_EQ(c.offsetNs(), kTrueOffset - 4 * kMs);
   EXPECT_EQ(c.jumps(), 0u);
+}
+
+// liwo-replay --rate R with the recorded sensor times: the IMU's clock advances R s per host second. Host stamps
+// (CAN frames, the Velodyne hour) must map onto the replayed sensor time, not onto host time plus an offset.
+class SensorClockRate : public ::testing::TestWithParam<double> {};
+
+TEST_P(SensorClockRate, HostStampsFollowTheReplayedSensorTime) {
+  const double rate = GetParam();
+  SensorClock c;
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int64_t> jitter(0, 3 * kMs);
+  const int64_t min_delay = 300'000;
+  const int64_t sensor0 = kHost0 + kTrueOffset;
+  const auto sensorAt = [&](int64_t host) {
+    return sensor0 + static_cast<int64_t>(std::llround(rate * static_cast<double>(host - kHost0)));
+  };
+  // 20 s of host time at 200 Hz of host time; every 20th datagram has the minimum delay.
+  double worst_after_2s_ms = 0.0;
+  for (int i = 0; i < 4000; ++i) {
+    const int64_t host_send = kHost0 + i * 5 * kMs;
+    const int64_t delay = i % 20 == 0 ? min_delay : min_delay + 1 + jitter(rng);
+    ASSERT_EQ(c.observe(sensorAt(host_send), host_send + delay), sensorAt(host_send)) << "sample " << i;
+    if (i >= 400) {  // from 2 s on: a host stamp maps to the sensor time of that instant (minus the minimum delay)
+      const int64_t probe = host_send + delay;
+      const double err_ms = 1e-6 * static_cast<double>(c.toSensor(probe) - sensorAt(probe));
+      worst_after_2s_ms = std::max(worst_after_2s_ms, std::abs(err_ms + 1e-6 * rate * min_delay));
+    }
+  }
+  EXPECT_NEAR(c.rate(), rate, 1e-4);
+  EXPECT_LT(worst_after_2s_ms, 1.0);
+  EXPECT_EQ(c.jumps(), 0u) << "the drift against the host clock before the rate was known read as a step";
+  EXPECT_EQ(c.reanchors(), 0u);
+}
+
+INSTANTIATE_TEST_SUITE_P(ReplayRates, SensorClockRate, ::testing::Values(0.1, 0.25, 0.5, 2.0, 4.0));
+
+TEST(SensorClock, LoopedReplayAtHalfRateKeepsTheRateAcrossTheStep) {
+  SensorClock c;
+  const double rate = 0.5;
+  int64_t sensor = kHost0 + kTrueOffset;
+  for (int i = 0; i < 1000; ++i, sensor += 2'500'000) c.observe(sensor, kHost0 + i * 5 * kMs + kMs);
+  ASSERT_DOUBLE_EQ(c.rate(), rate);
+  // --loop: the recording starts again, its sensor time 2.5 s back. One jump, absorbed; the rate stays.
+  sensor -= 2'500 * kMs;
+  for (int i = 1000; i < 2000; ++i, sensor += 2'500'000) c.observe(sensor, kHost0 + i * 5 * kMs + kMs);
+  EXPECT_EQ(c.jumps(), 1u);
+  EXPECT_DOUBLE_EQ(c.rate(), rate);
+  const int64_t last_host = kHost0 + 1999 * 5 * kMs + kMs;
+  EXPECT_NEAR(static_cast<double>(c.toSensor(last_host + 100 * kMs) - c.toSensor(last_host)), 50.0 * kMs, 1e3);
 }
 
 TEST(SensorClock, ReadersOnOtherThreadsSeeAConsistentOffset) {

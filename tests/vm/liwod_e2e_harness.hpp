@@ -172,6 +172,7 @@ struct OdomMsg {
 struct StatusMsg {
   uint64_t sweeps_processed = 0, sweeps_dropped = 0, sweeps_rejected = 0, deadline_misses = 0;
   uint64_t late_inputs = 0, imu_overflows = 0, wheel_overflows = 0;
+  uint64_t clock_jumps = 0;                  // steps of the sensors' clocks that liwod absorbed (all sensors)
   std::map<std::string, uint64_t> received;  // per sensor (lidar, imu, wheel): samples that reached liwod
   std::map<std::string, uint64_t> sensor_rejected, sensor_lost;  // per sensor: refused by the driver, lost
   std::map<std::string, double> rate_hz;                         // per sensor, over the last period
@@ -296,6 +297,7 @@ class DdsCollector {
       s.sensor_rejected[sr.name] = sr.rejected;
       s.sensor_lost[sr.name] = sr.lost;
       s.rate_hz[sr.name] = sr.rate_hz;
+      s.clock_jumps += sr.clock_jumps;
     }
     s.state = static_cast<int>(m.state);
     for (uint32_t i = 0; i < m.rejections._length; ++i)

@@ -4,10 +4,9 @@
 // otherwise everything (liwod, replay, reader) runs together inside the QEMU guest.
 //
 // Sizing under QEMU TCG (measured, README "Measured numbers"): the emulated CPU is ~17x slower than native, so
-// the default estimator (~35 ms of CPU per sweep natively) cannot run at 10 Hz there. The replay stays at 1x:
-// at another rate liwo-replay rewrites the sensor times but not the IMU's values, so gyro and accelerometer no
-// longer agree with the LiDAR's motion and the wheels (the data would be physically wrong, not just slower).
-// Instead, in the guest (LIWO_VM_GUEST=1) the estimator gets a lighter map search (100 keypoints, coarser
+// the default estimator (~35 ms of CPU per sweep natively) cannot run at 10 Hz there. The first test replays at
+// 1x, the second at 0.5x with the recorded sensor times (for liwod's clock-rate model; its deadline is the same).
+// In the guest (LIWO_VM_GUEST=1) the estimator gets a lighter map search (100 keypoints, coarser
 // voxels: ~5 ms natively, ATE 0.010 m vs 0.006 m in liwo-run) and the deadline is scaled from 100 ms to
 // kGuestDeadlineMs for the emulator's scheduling; a 12 s drive keeps the whole run under ~2 min. Natively (host
 // vcan0) it runs the default estimator with the 100 ms deadline.
@@ -17,6 +16,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <regex>
 
 #include "liwod_e2e_harness.hpp"
 
@@ -46,13 +46,12 @@ bool requireVcan() {
   return e != nullptr && std::string(e) == "1";
 }
 
-TEST(LiwodE2eVm, LiwoModeOverVcanAndLoopbackPublishesEverySweep) {
-  if (if_nametoindex("vcan0") == 0) {
-    if (requireVcan()) FAIL() << "LIWO_REQUIRE_VCAN=1 but there is no vcan0";
-    GTEST_SKIP() << "no vcan0: run through tests/vm/run-in-vm.sh";
-  }
+// The chain at `rate` (1: as recorded; else with the recorded sensor times, --keep-sensor-time). Judges it as a
+// whole: every sweep accounted for, odometry for each published one, the wheels over CAN, the ATE.
+void checkLiwoChain(double rate) {
   const bool guest = inGuest();
-  const fs::path work = fs::temp_directory_path() / ("liwo_e2e_vm_" + std::to_string(getpid()));
+  const fs::path work =
+      fs::temp_directory_path() / ("liwo_e2e_vm_" + std::to_string(getpid()) + (rate == 1.0 ? "" : "_half"));
   fs::remove_all(work);
   fs::create_directories(work);
   // The drive: simulated by tests/vm/liwod_e2e_test.sh before the guest boots, or here when run directly.
@@ -78,7 +77,8 @@ TEST(LiwodE2eVm, LiwoModeOverVcanAndLoopbackPublishesEverySweep) {
         "preprocess: {max_keypoints: 100, voxel_size_m: 1.0, keypoint_voxel_m: 2.0, point_stride: 4}\n"
         "solver: {max_outer_iterations: 2, max_solver_iterations: 3}\n"
         "lidar: {min_residuals: 30}\n";
-  o.replay_args = {"--can-iface", "vcan0", "--rate", "1"};
+  o.replay_args = {"--can-iface", "vcan0", "--rate", rate == 1.0 ? "1" : "0.5"};
+  if (rate != 1.0) o.replay_args.push_back("--keep-sensor-time");
   ChainResult r;
   try {
     r = runChain(o);
@@ -124,6 +124,7 @@ TEST(LiwodE2eVm, LiwoModeOverVcanAndLoopbackPublishesEverySweep) {
   EXPECT_EQ(r.status->deadline_misses, misses);
   EXPECT_EQ(r.status->imu_overflows, 0u);
   EXPECT_EQ(r.status->wheel_overflows, 0u);
+  EXPECT_EQ(r.status->clock_jumps, 0u) << "liwod took the replay's sensor-time rate for clock steps\n" << logs;
 
   // Odometry over DDS for every published sweep, with its sweep-end stamp.
   EXPECT_EQ(r.odometry.size(), published) << logs;
@@ -138,6 +139,15 @@ TEST(LiwodE2eVm, LiwoModeOverVcanAndLoopbackPublishesEverySweep) {
   EXPECT_EQ(report.pairs.unmatched, 0u);
   // The wheels really came over CAN: 50 Hz frames for the whole drive (a few lost at the start at most).
   EXPECT_GT(r.status->received["wheel"], static_cast<uint64_t>(kDurationS * 50 * 0.8));
+  if (rate != 1.0) {
+    // liwod saw the rate (its first estimate, from ~0.5 s of data, is within a few per mille).
+    EXPECT_TRUE(std::regex_search(readText(r.liwod_log), std::regex(R"(sensor time runs at 0\.(49\d|50\d)x)")))
+        << logs;
+    // The wheels were used once tracking ran: no report past the first quarter says the sweeps went without them.
+    for (size_t i = r.status_history.size() / 4; i < r.status_history.size(); ++i)
+      EXPECT_EQ(r.status_history[i].message.find("lio fallback"), std::string::npos)
+          << "report " << i << ": " << r.status_history[i].message;
+  }
   // Accuracy is asserted when the estimator kept up. When the emulator could not (more than 10 % of the sweeps
   // dropped), the ATE of the remaining, longer steps says nothing about liwo, so it is printed and not judged.
   const bool kept_up = static_cast<double>(r.status->sweeps_dropped) <= 0.1 * kDurationS * 10;
@@ -147,14 +157,34 @@ TEST(LiwodE2eVm, LiwoModeOverVcanAndLoopbackPublishesEverySweep) {
     std::printf("NOTE: the emulated CPU fell behind (%llu sweeps dropped): ATE %.3f m not judged\n",
                 static_cast<unsigned long long>(r.status->sweeps_dropped), report.ate.trans_m.rmse);
   std::printf(
-      "e2e liwo over vcan0 (%s, deadline %d ms): %zu sweeps, %zu published, %zu rejected at start, "
+      "e2e liwo over vcan0 (%s, rate %.1f, deadline %d ms): %zu sweeps, %zu published, %zu rejected at start, "
       "%zu misses, %llu dropped; ATE %.4f m; end-to-end p50 %.1f p99 %.1f max %.1f ms; estimator CPU p50 %.1f ms; "
       "SIGTERM -> exit %.3f s; sim %.1f s, total %.1f s\n",
-      guest ? "QEMU guest" : "host", o.daemon.deadline_ms, r.rows.size(), published, rejected, misses,
+      guest ? "QEMU guest" : "host", rate, o.daemon.deadline_ms, r.rows.size(), published, rejected, misses,
       static_cast<unsigned long long>(r.status->sweeps_dropped), report.ate.trans_m.rmse, percentile(e2e_ms, 0.5),
       percentile(e2e_ms, 0.99), percentile(e2e_ms, 1.0), percentile(cpu_ms, 0.5), r.stop_s, sim_s,
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count());
-  if (!HasFailure()) fs::remove_all(work);
+  if (!::testing::Test::HasFailure()) fs::remove_all(work);
+}
+
+TEST(LiwodE2eVm, LiwoModeOverVcanAndLoopbackPublishesEverySweep) {
+  if (if_nametoindex("vcan0") == 0) {
+    if (requireVcan()) FAIL() << "LIWO_REQUIRE_VCAN=1 but there is no vcan0";
+    GTEST_SKIP() << "no vcan0: run through tests/vm/run-in-vm.sh";
+  }
+  checkLiwoChain(1.0);
+}
+
+// At half speed with the sensor times as recorded: the IMU's clock runs at 0.5x the host's, and liwod's
+// SensorClock must map the CAN frames' host receive stamps onto it (and the wheel pulse speeds per sensor
+// second). Without that the wheel samples land seconds away from their IMU data and the IMU's clock reads as
+// stepping every ~2 s.
+TEST(LiwodE2eVm, LiwoModeAtHalfRateWithRecordedSensorTimes) {
+  if (if_nametoindex("vcan0") == 0) {
+    if (requireVcan()) FAIL() << "LIWO_REQUIRE_VCAN=1 but there is no vcan0";
+    GTEST_SKIP() << "no vcan0: run through tests/vm/run-in-vm.sh";
+  }
+  checkLiwoChain(0.5);
 }
 
 }  // namespace

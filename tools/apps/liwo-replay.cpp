@@ -135,6 +135,13 @@ int main(int argc, char** argv) {
     return 0;
   }
 
+  if (opt.rate != 1.0 && !opt.keep_sensor_time && opt.enabled(rp::Stream::Imu))
+    std::fprintf(stderr,
+                 "liwo-replay: note: at --rate %g the sensor times are rewritten, but the IMU's rates and "
+                 "accelerations stay as recorded, so they no longer match the stretched motion; for a "
+                 "physically consistent replay into liwod add --keep-sensor-time (docs/replay.md)\n",
+                 opt.rate);
+
   // Senders: one unconnected UDP socket for every port, the CAN socket only when wheels are sent.
   rp::Transport transport;
   std::optional<rp::UdpFanout> udp;

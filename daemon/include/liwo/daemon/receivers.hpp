@@ -24,6 +24,10 @@ namespace liwo::daemon {
 // GPS/PTP re-sync, a sensor reset, a fault: |change| > 1 s against the host) is absorbed into a correction of the
 // IMU's stamps, so the estimator neither integrates across it nor refuses every later sample; a step of the host's
 // CLOCK_REALTIME (NTP) is told apart with CLOCK_MONOTONIC and only re-anchors the offset. Both are counted.
+// The map is sensor = host + offset + skew * (host - ref): skew is 0 unless the IMU's clock runs more than 1 %
+// fast or slow against the host's, which only a replay at a rate other than 1 with the recorded sensor times
+// does (liwo-replay --rate 0.5: the IMU's clock advances 0.5 s per host second, skew -0.5). Then the CAN frames'
+// host receive stamps and the Velodyne hour resolution follow the replayed sensor time, not the wall clock.
 class SensorClock {
  public:
   // The IMU receiver reports each sample: sensor time, kernel receive time (CLOCK_REALTIME) of its datagram and
@@ -33,8 +37,11 @@ class SensorClock {
   int64_t observe(int64_t sensor_t_ns, int64_t host_rx_ns, int64_t host_mono_ns = INT64_MIN);
   bool known() const { return known_.load(std::memory_order_acquire); }
   // host time on the estimator clock; identity while unknown (or in lidar mode, where nobody observes).
-  int64_t toSensor(int64_t host_ns) const { return host_ns + offset_ns_.load(std::memory_order_acquire); }
-  int64_t offsetNs() const { return offset_ns_.load(std::memory_order_acquire); }
+  int64_t toSensor(int64_t host_ns) const;
+  // sensor - host at the last sample's host time (the minimum-delay estimate).
+  int64_t offsetNs() const { return read().offset_ns; }
+  // Sensor seconds per host second: 1 exactly unless the clocks' rates differ by more than 1 %.
+  double rate() const { return 1.0 + read().skew; }
   // Steps of the IMU's own clock absorbed so far, and the correction now added to its stamps.
   uint64_t jumps() const { return jumps_.load(std::memory_order_relaxed); }
   int64_t correctionNs() const { return correction_ns_; }  // IMU thread only
@@ -47,17 +54,38 @@ class SensorClock {
   static constexpr int kBuckets = 4;
   static constexpr int64_t kBucketNs = 500'000'000;
   static constexpr int64_t kJumpNs = 1'000'000'000;
+  // The skew is measured between the best samples of the oldest and the newest bucket, once they are this far
+  // apart; below kMinSkew it is taken as 0 (crystals differ by < 100 ppm; a 1 % skew from jitter would need
+  // minimum delays that differ by 5 ms over 0.5 s).
+  static constexpr int64_t kSkewBaselineNs = 250'000'000;
+  static constexpr double kMinSkew = 0.01;
+  struct Map {
+    int64_t ref_ns = 0;     // host time the offset is given at
+    int64_t offset_ns = 0;  // sensor - host at ref_ns
+    double skew = 0.0;      // d(sensor - host) / d(host)
+  };
+  Map read() const;  // a consistent copy (seqlock: retried while the IMU thread writes)
+  void publish(const Map& m);
   void reanchor(int64_t diff_ns, int64_t host_rx_ns);
+  // sensor - host of the window's best sample, carried to host time h with the current skew.
+  int64_t bestDiffAt(int64_t h) const;
 
+  std::atomic<uint32_t> seq_{0};
+  std::atomic<int64_t> ref_ns_{0};
   std::atomic<int64_t> offset_ns_{0};
+  std::atomic<double> skew_{0.0};
   std::atomic<bool> known_{false};
   std::atomic<uint64_t> jumps_{0};
   std::atomic<uint64_t> reanchors_{0};
   int64_t correction_ns_ = 0;       // added to the IMU's stamps (sum of its absorbed steps)
   int64_t real_minus_mono_ns_ = 0;  // host CLOCK_REALTIME - CLOCK_MONOTONIC at the last sample
   bool have_mono_ = false;
-  // IMU-thread-only window state: per bucket the largest sensor - host difference (= the smallest delay).
+  double skew_now_ = 0.0;  // IMU thread's copy of skew_
+  // IMU-thread-only window state: per bucket the sample with the largest sensor - host difference (= the
+  // smallest delay), as its host time and difference.
+  std::array<int64_t, kBuckets> best_host_ns_{};
   std::array<int64_t, kBuckets> best_ns_{};
+  std::array<int64_t, kBuckets> first_host_ns_{};  // host time of the bucket's first sample
   std::array<bool, kBuckets> used_{};
   int current_ = 0;
   int64_t bucket_start_ns_ = 0;
