@@ -10,6 +10,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <liwo/core/noise.hpp>
 #include <map>
 #include <string>
 #include <vector>
@@ -620,7 +621,9 @@ TEST_F(ReplayRecording, PrintedConfigDescribesTheRecording) {
   EXPECT_DOUBLE_EQ(w["track_width_m"].as<double>(), 1.6);
   EXPECT_EQ(y["sync"]["max_wait_ms"].as<int>(), 30);
   EXPECT_EQ(y["extrinsics"]["T_imu_lidar"]["quat_xyzw"].size(), 4u);
-  EXPECT_DOUBLE_EQ(y["noise"]["acc_noise_density"].as<double>(), 0.002);
+  // The estimator's tuned noise (as liwo-run), not the recording's densities (0.002 here).
+  EXPECT_DOUBLE_EQ(y["noise"]["acc_noise_density"].as<double>(), liwo::ImuWheelNoise{}.acc_noise_density);
+  EXPECT_DOUBLE_EQ(y["noise"]["gyro_bias_random_walk"].as<double>(), liwo::ImuWheelNoise{}.gyro_bias_rw);
   pc.wheel = false;
   pc.can_iface = "can1";
   const YAML::Node lio = YAML::Load(liwodConfigYaml(m, dir_ / "manifest.yaml", pc));

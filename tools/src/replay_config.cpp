@@ -12,6 +12,7 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "liwo/core/noise.hpp"
 #include "liwo/drivers/udp_receiver.hpp"
 
 namespace liwo::replay {
@@ -33,11 +34,6 @@ std::string transform(const Eigen::Isometry3d& T) {
   const Eigen::Quaterniond q(T.rotation());
   return fmt::format("{{xyz: [{}, {}, {}], quat_xyzw: [{}, {}, {}, {}]}}", num(t.x()), num(t.y()), num(t.z()),
                      num(q.x()), num(q.y()), num(q.z()), num(q.w()));
-}
-
-// liwod wants strictly positive noise; a noise-free simulation says 0, which would make the weights infinite.
-std::string positive(double v, double floor) {
-  return num(std::max(v, floor));
 }
 
 }  // namespace
@@ -113,11 +109,18 @@ std::string liwodConfigYaml(const RecordingManifest& m, const std::filesystem::p
   y += fmt::format("  T_imu_lidar: {}\n", transform(m.lidar.T_imu_lidar));
   if (wheel) y += fmt::format("  T_imu_wheel: {}\n", transform(m.wheel.T_imu_wheel));
   if (imu) {
+    // The estimator's tuned noise, as liwo-run uses on the same recording: one recording, one answer. The
+    // recording's densities (the sensor's own white noise) are too stiff for it: unmodelled vibration and
+    // discretisation cost solver iterations without gaining accuracy (README "Latency").
+    const ImuWheelNoise tuned;
+    y += fmt::format("# the recording's IMU densities: acc {}, gyro {}, acc bias walk {}, gyro bias walk {}\n",
+                     num(m.imu.acc_noise_density), num(m.imu.gyro_noise_density), num(m.imu.acc_bias_random_walk),
+                     num(m.imu.gyro_bias_random_walk));
     y += "noise:\n";
-    y += fmt::format("  acc_noise_density: {}\n", positive(m.imu.acc_noise_density, 1e-6));
-    y += fmt::format("  gyro_noise_density: {}\n", positive(m.imu.gyro_noise_density, 1e-7));
-    y += fmt::format("  acc_bias_random_walk: {}\n", positive(m.imu.acc_bias_random_walk, 1e-7));
-    y += fmt::format("  gyro_bias_random_walk: {}\n", positive(m.imu.gyro_bias_random_walk, 1e-8));
+    y += fmt::format("  acc_noise_density: {}\n", num(tuned.acc_noise_density));
+    y += fmt::format("  gyro_noise_density: {}\n", num(tuned.gyro_noise_density));
+    y += fmt::format("  acc_bias_random_walk: {}\n", num(tuned.acc_bias_rw));
+    y += fmt::format("  gyro_bias_random_walk: {}\n", num(tuned.gyro_bias_rw));
   }
   return y;
 }
