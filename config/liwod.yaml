@@ -25,15 +25,16 @@ extrinsics:
     xyz: [0.0, 0.0, 0.10]
     rpy_deg: [0.0, 0.0, 0.0]     # R = Rz(yaw) Ry(pitch) Rx(roll); or quat_xyzw: [x, y, z, w]
 
-noise:
-  acc_noise_density: 2.0e-3      # m/s^2/sqrt(Hz)
-  gyro_noise_density: 1.7e-4     # rad/s/sqrt(Hz)
-  acc_bias_random_walk: 3.0e-3   # m/s^3/sqrt(Hz)
-  gyro_bias_random_walk: 2.0e-5  # rad/s^2/sqrt(Hz)
+noise:                           # the estimator's tuned values (liwo-run's): ~10x the IMU datasheet's
+  acc_noise_density: 2.0e-2      # m/s^2/sqrt(Hz)      densities (here 2.0e-3 and 1.7e-4), for vibration and
+  gyro_noise_density: 2.0e-3     # rad/s/sqrt(Hz)      unmodelled effects; as accurate, fewer solver iterations
+  acc_bias_random_walk: 1.0e-3   # m/s^3/sqrt(Hz)
+  gyro_bias_random_walk: 1.0e-5  # rad/s^2/sqrt(Hz)
   lidar_point_noise_m: 0.05
 
 sync:
   max_wait_ms: 30                # a sweep waits at most this long for IMU/wheel data covering its end
+  imu_hold_ms: 2.5               # IMU this close before a sweep's end covers it (the core holds the sample)
 
 # estimator:                     # optional: liwo-run's estimator keys (config/kitti.yaml) except mode/extrinsics
 #   preprocess: {voxel_size_m: 0.5, max_keypoints: 1500}

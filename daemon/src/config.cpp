@@ -508,8 +508,9 @@ void readRoot(Reader& r, const YAML::Node& root, Config& c) {
       readTransform(r, n, "extrinsics.T_imu_wheel", c.extrinsics.T_imu_wheel);
   }
   if (const auto n = root["noise"]; n.IsDefined()) readNoise(r, n, "noise", c.noise);
-  if (const auto n = root["sync"]; n.IsDefined() && r.checkMap(n, "sync", {"max_wait_ms"})) {
+  if (const auto n = root["sync"]; n.IsDefined() && r.checkMap(n, "sync", {"max_wait_ms", "imu_hold_ms"})) {
     r.readIntAs(n, "sync", "max_wait_ms", 0, 1000, c.sync.max_wait_ms);
+    r.readDouble(n, "sync", "imu_hold_ms", 0.0, 20.0, c.sync.imu_hold_ms);
     if (c.sync.max_wait_ms >= c.deadline_ms)
       r.error("sync.max_wait_ms", "must be below deadline_ms (" + std::to_string(c.deadline_ms) +
                                       " ms): a sweep waiting that long always misses its deadline");

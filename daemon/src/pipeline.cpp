@@ -121,7 +121,8 @@ void Pipeline::drainInputs() {
 }
 
 bool Pipeline::inputsCover(int64_t t_ns) const {
-  if (cfg_.mode != Mode::kLidar && newest_imu_ns_ < t_ns) return false;
+  const auto hold_ns = static_cast<int64_t>(cfg_.sync.imu_hold_ms * 1e6);
+  if (cfg_.mode != Mode::kLidar && newest_imu_ns_ < t_ns - hold_ns) return false;
   if (cfg_.mode == Mode::kLiwo && newest_wheel_ns_ < t_ns) return false;
   return true;
 }

@@ -496,6 +496,74 @@ TEST(DaemonPipeline, SweepWaitsForImuCoverageThenTimesOutAsLate) {
   EXPECT_TRUE(late_seen);
 }
 
+// sync.imu_hold_ms: an IMU sample within the hold before the sweep's end covers it (the core holds it over the
+// rest); one further back does not, and the sweep waits for the next sample.
+TEST(DaemonPipeline, ImuWithinTheHoldCoversTheSweepEnd) {
+  NotifyLog log;
+  Notifier n([&](std::string_view s) { log.add(s); }, 0);
+  Config cfg = lioConfig();
+  cfg.sync.max_wait_ms = 60;
+  cfg.sync.imu_hold_ms = 2.5;
+  std::promise<void> sweep1_sent, sweep2_sent;
+  std::atomic<int64_t> sweep2_sent_ns{0}, next_imu_pushed_ns{0};
+  struct Seen {
+    uint64_t seq;
+    int64_t newest_imu_ns;
+    int64_t called_ns;
+  };
+  std::vector<Seen> sweeps;
+  int64_t newest_imu = 0;
+  PipelineSlots slots;
+  slots.lidar = [&](std::stop_token st, SweepInlet& in) {
+    sweep1_sent.get_future().wait();  // the IMU goes first
+    commitSweep(in, 1, 1'000'000'000);
+    std::this_thread::sleep_for(30ms);
+    commitSweep(in, 2, 1'100'000'000);
+    sweep2_sent_ns.store(monotonicNs());
+    sweep2_sent.set_value();
+    while (!st.stop_requested()) std::this_thread::sleep_for(1ms);
+  };
+  slots.imu = [&](std::stop_token st, SampleInlet<liwo::ImuSample>& in) {
+    // Up to 1 ms before sweep 1's end (inside the hold), then to 3 ms before sweep 2's end (outside it).
+    for (int64_t t = 900'000'000; t < 999'000'000; t += 3'000'000) in.push(imuAt(t));
+    in.push(imuAt(999'000'000));
+    sweep1_sent.set_value();
+    std::this_thread::sleep_for(10ms);
+    for (int64_t t = 1'002'000'000; t <= 1'097'000'000; t += 5'000'000) in.push(imuAt(t));
+    sweep2_sent.get_future().wait();
+    std::this_thread::sleep_for(20ms);  // sweep 2 must wait for this one
+    next_imu_pushed_ns.store(monotonicNs());
+    in.push(imuAt(1'102'000'000));
+    while (!st.stop_requested()) std::this_thread::sleep_for(1ms);
+  };
+  slots.estimator = [&](const EstimatorInput& in) {
+    for (const auto& s : in.imu) newest_imu = std::max(newest_imu, s.t_ns);
+    EstimatorOutput out;
+    out.state = EstimatorState::kTracking;
+    if (in.sweep == nullptr) return out;
+    sweeps.push_back({in.sweep->seq, newest_imu, monotonicNs()});
+    out.report = liwo::SweepReport{};
+    liwo::daemon::OdometryOut o;
+    o.t_ns = in.sweep->t_end_ns;
+    out.odometry = o;
+    return out;
+  };
+  slots.publish = [](const OdometryOut&) { return true; };
+  slots.publish_pose = [](const OdometryOut&) { return true; };
+  slots.report = [](const StatusReport&) {};
+  Pipeline p(cfg, slots, n, smallOptions());
+  ASSERT_TRUE(p.start());
+  for (int i = 0; i < 1000 && p.counters().sweeps_processed.load() < 2; ++i) std::this_thread::sleep_for(2ms);
+  p.stop();
+  ASSERT_EQ(sweeps.size(), 2u);
+  // Sweep 1: its newest IMU sample was 1 ms before its end: on time, before any later sample existed.
+  EXPECT_EQ(sweeps[0].newest_imu_ns, 999'000'000);
+  // Sweep 2: 3 ms short is outside the hold: called only after the next sample came, and not late.
+  EXPECT_GE(sweeps[1].called_ns, next_imu_pushed_ns.load());
+  EXPECT_EQ(sweeps[1].newest_imu_ns, 1'102'000'000);
+  EXPECT_EQ(p.counters().snapshot().late_inputs, 0u);
+}
+
 TEST(DaemonPipeline, RejectedSweepsAreCountedByReasonWithTheirOutcome) {
   NotifyLog log;
   Notifier n([&](std::string_view s) { log.add(s); }, 0);

@@ -76,6 +76,9 @@ struct NoiseConfig {
 
 struct SyncConfig {
   int max_wait_ms = 30;  // a sweep waits at most this long (after its last packet) for IMU/wheel data covering it
+  // The IMU covers a sweep's end when its newest sample is at most this much before it: the core holds that
+  // sample over the rest (half a 200 Hz period), rather than the sweep waiting up to a whole period for the next.
+  double imu_hold_ms = 2.5;
 };
 
 struct DdsConfig {
