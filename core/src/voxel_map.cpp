@@ -85,7 +85,8 @@ uint32_t VoxelMap::findOrAddVoxel(uint64_t key) {
   slot_voxel_[s] = v;
   voxel_key_.push_back(key);
   voxel_count_.push_back(0);
-  points_.resize(points_.size() + cap_);
+  if (v / kVoxelsPerBlock == blocks_.size())  // kept for good: later voxels reuse it after erasures
+    blocks_.push_back(std::make_unique<Eigen::Vector3d[]>(kVoxelsPerBlock * cap_));
   return v;
 }
 
@@ -108,13 +109,11 @@ void VoxelMap::eraseVoxel(uint32_t v) {
   if (v != last) {
     voxel_key_[v] = voxel_key_[last];
     voxel_count_[v] = voxel_count_[last];
-    std::copy_n(points_.begin() + static_cast<std::ptrdiff_t>(last * cap_), voxel_count_[last],
-                points_.begin() + static_cast<std::ptrdiff_t>(v * cap_));
+    std::copy_n(pointsOf(last), voxel_count_[last], pointsOf(v));
     slot_voxel_[findSlot(voxel_key_[v])] = v;
   }
   voxel_key_.pop_back();
   voxel_count_.pop_back();
-  points_.resize(points_.size() - cap_);
 }
 
 void VoxelMap::addPoints(const std::vector<Eigen::Vector3d>& points_w) {
@@ -124,7 +123,7 @@ void VoxelMap::addPoints(const std::vector<Eigen::Vector3d>& points_w) {
     const uint32_t v = findOrAddVoxel(keyOf(p));
     uint32_t& count = voxel_count_[v];
     if (count >= cap_) continue;
-    const Eigen::Vector3d* pts = points_.data() + v * cap_;
+    Eigen::Vector3d* pts = pointsOf(v);
     bool too_close = false;
     for (uint32_t i = 0; i < count; ++i) {
       if ((pts[i] - p).squaredNorm() < min2) {
@@ -133,7 +132,7 @@ void VoxelMap::addPoints(const std::vector<Eigen::Vector3d>& points_w) {
       }
     }
     if (too_close) continue;
-    points_[v * cap_ + count] = p;
+    pts[count] = p;
     ++count;
     ++num_points_;
   }
@@ -142,7 +141,7 @@ void VoxelMap::addPoints(const std::vector<Eigen::Vector3d>& points_w) {
 void VoxelMap::removeFarVoxels(const Eigen::Vector3d& position_w) {
   const double max2 = cfg_.max_distance_m * cfg_.max_distance_m;
   for (uint32_t v = 0; v < voxel_key_.size();) {
-    if (voxel_count_[v] == 0 || (points_[v * cap_] - position_w).squaredNorm() > max2) {
+    if (voxel_count_[v] == 0 || (pointsOf(v)[0] - position_w).squaredNorm() > max2) {
       eraseVoxel(v);  // the last voxel now sits at v: look at v again
     } else {
       ++v;
@@ -163,7 +162,7 @@ std::size_t VoxelMap::nearest(const Eigen::Vector3d& query_w, std::size_t k,
     const std::size_t s = findSlot(key);
     if (slot_key_[s] != key) return;
     const uint32_t v = slot_voxel_[s];
-    const Eigen::Vector3d* pts = points_.data() + v * cap_;
+    const Eigen::Vector3d* pts = pointsOf(v);
     for (uint32_t i = 0; i < voxel_count_[v]; ++i) {
       const double d2 = (pts[i] - query_w).squaredNorm();
       if (n == k && !(d2 < worst)) continue;
@@ -202,8 +201,7 @@ void VoxelMap::clear() {
   slot_voxel_.assign(1 << 12, 0);
   mask_ = slot_key_.size() - 1;
   voxel_key_.clear();
-  voxel_count_.clear();
-  points_.clear();
+  voxel_count_.clear();  // the point blocks stay allocated for the next voxels
   num_points_ = 0;
 }
 

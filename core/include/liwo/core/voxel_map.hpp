@@ -4,11 +4,14 @@
 // from the vehicle are dropped, and the neighbour query scans the query's voxel plus its 26 neighbours.
 //
 // Layout for speed (tests/bench/core_lidar_bench.cpp): an open-addressing table (linear probing, backward-shift
-// deletion) maps a packed voxel key to a dense voxel index; the points of voxel i sit in one flat array at
-// [i * cap, i * cap + count_i), so a query touches 27 short contiguous runs and no allocator.
+// deletion) maps a packed voxel key to a dense voxel index; the points of voxel i sit in a contiguous run of
+// cap slots, so a query touches 27 short runs and no allocator. The runs live in fixed blocks of
+// kVoxelsPerBlock voxels that are never moved or freed: growing into new ground adds a block instead of
+// copying every stored point (a flat array's doubling stalled a sweep for ~30 ms at ~70k voxels).
 #include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 namespace liwo {
@@ -64,12 +67,20 @@ class VoxelMap {
   double inv_size_;
   std::size_t cap_;  // points per voxel
   std::size_t num_points_ = 0;
-  std::size_t mask_ = 0;                 // table size - 1 (a power of two)
-  std::vector<uint64_t> slot_key_;       // kEmpty or a voxel key
-  std::vector<uint32_t> slot_voxel_;     // dense voxel index of the slot's key
-  std::vector<uint64_t> voxel_key_;      // per voxel: its key ...
-  std::vector<uint32_t> voxel_count_;    // ... its point count ...
-  std::vector<Eigen::Vector3d> points_;  // ... and its points at [v * cap_, v * cap_ + count)
+  std::size_t mask_ = 0;              // table size - 1 (a power of two)
+  std::vector<uint64_t> slot_key_;    // kEmpty or a voxel key
+  std::vector<uint32_t> slot_voxel_;  // dense voxel index of the slot's key
+  static constexpr std::size_t kVoxelsPerBlock = 1024;
+  Eigen::Vector3d* pointsOf(uint32_t v) {
+    return blocks_[v / kVoxelsPerBlock].get() + (v % kVoxelsPerBlock) * cap_;
+  }
+  const Eigen::Vector3d* pointsOf(uint32_t v) const {
+    return blocks_[v / kVoxelsPerBlock].get() + (v % kVoxelsPerBlock) * cap_;
+  }
+
+  std::vector<uint64_t> voxel_key_;                         // per voxel: its key ...
+  std::vector<uint32_t> voxel_count_;                       // ... its point count ...
+  std::vector<std::unique_ptr<Eigen::Vector3d[]>> blocks_;  // ... and its points at pointsOf(v)[0, count)
 };
 
 }  // namespace liwo
