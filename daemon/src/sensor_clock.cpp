@@ -17,21 +17,24 @@ int64_t along(double skew, int64_t dh_ns) {
 
 }  // namespace
 
-// All seq_cst: the single total order makes the seqlock correct without fences (which TSan cannot model).
+// All seq_cst: one total order, so a slot's fields are written before the generation names it and read before
+// the reader checks that the writer has not come round to that slot again (TSan models this; fences it cannot).
 void SensorClock::publish(const Map& m) {
-  const uint32_t s = seq_.load();
-  seq_.store(s + 1);
-  ref_ns_.store(m.ref_ns);
-  offset_ns_.store(m.offset_ns);
-  skew_.store(m.skew);
-  seq_.store(s + 2);
+  const uint64_t g = generation_.load() + 1;
+  Slot& s = slots_[g % kSlots];
+  s.ref_ns.store(m.ref_ns);
+  s.offset_ns.store(m.offset_ns);
+  s.skew.store(m.skew);
+  generation_.store(g);
 }
 
 SensorClock::Map SensorClock::read() const {
   for (;;) {
-    const uint32_t s0 = seq_.load();
-    const Map m{ref_ns_.load(), offset_ns_.load(), skew_.load()};
-    if ((s0 & 1u) == 0 && seq_.load() == s0) return m;
+    const uint64_t g = generation_.load();
+    const Slot& s = slots_[g % kSlots];
+    const Map m{s.ref_ns.load(), s.offset_ns.load(), s.skew.load()};
+    // The writer starts on slot g again only at generation g + kSlots - 1 (its kSlots-th publish from here).
+    if (generation_.load() - g < kSlots - 1) return m;
   }
 }
 

@@ -10,6 +10,16 @@
 #include <thread>
 
 namespace liwo::daemon {
+
+// Leaves the IMU thread's publish half done: the next slot partly written, the generation not yet bumped.
+struct SensorClockTestAccess {
+  static void stopInMidPublish(SensorClock& c) {
+    SensorClock::Slot& s = c.slots_[(c.generation_.load() + 1) % SensorClock::kSlots];
+    s.ref_ns.store(-1);
+    s.offset_ns.store(-1);
+  }
+};
+
 namespace {
 
 constexpr int64_t kMs = 1'000'000;
@@ -196,6 +206,29 @@ TEST(SensorClock, LoopedReplayAtHalfRateKeepsTheRateAcrossTheStep) {
   EXPECT_DOUBLE_EQ(c.rate(), rate);
   const int64_t last_host = kHost0 + 1999 * 5 * kMs + kMs;
   EXPECT_NEAR(static_cast<double>(c.toSensor(last_host + 100 * kMs) - c.toSensor(last_host)), 50.0 * kMs, 1e3);
+}
+
+// Under SCHED_FIFO on one CPU a receiver can preempt the IMU thread inside publish() and then run until it
+// yields: a reader that waited for the writer (a seqlock) would spin forever. Here it answers at once, from the
+// last complete map.
+TEST(SensorClock, ReaderNeverWaitsForAWriterInMidPublish) {
+  SensorClock c;
+  for (int i = 0; i < 100; ++i) feed(c, kHost0 + i * kMs, 1 * kMs);
+  const int64_t before = c.toSensor(kHost0 + kSec);
+  SensorClockTestAccess::stopInMidPublish(c);
+  std::atomic<bool> returned{false};
+  int64_t during = 0;
+  std::thread reader([&] {
+    during = c.toSensor(kHost0 + kSec);
+    returned.store(true);
+  });
+  for (int i = 0; i < 200 && !returned.load(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  if (!returned.load()) {
+    reader.detach();  // spinning for good: the test process ends with it
+    FAIL() << "toSensor() waits for the writer";
+  }
+  reader.join();
+  EXPECT_EQ(during, before);
 }
 
 TEST(SensorClock, ReadersOnOtherThreadsSeeAConsistentOffset) {

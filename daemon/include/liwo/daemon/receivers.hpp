@@ -64,16 +64,25 @@ class SensorClock {
     int64_t offset_ns = 0;  // sensor - host at ref_ns
     double skew = 0.0;      // d(sensor - host) / d(host)
   };
-  Map read() const;  // a consistent copy (seqlock: retried while the IMU thread writes)
+  // The map goes out through a ring of kSlots copies and a generation counter: the IMU thread fills the next
+  // slot, then bumps the generation; a reader copies the current slot and retries only if the writer lapped it
+  // meanwhile. Unlike a seqlock, a reader never waits for a writer in mid-write, which under SCHED_FIFO on one
+  // CPU (a higher-priority receiver preempting the IMU thread) would spin forever.
+  static constexpr uint64_t kSlots = 4;
+  friend struct SensorClockTestAccess;  // tests: a writer stopped in mid-publish
+  Map read() const;
   void publish(const Map& m);
   void reanchor(int64_t diff_ns, int64_t host_rx_ns);
   // sensor - host of the window's best sample, carried to host time h with the current skew.
   int64_t bestDiffAt(int64_t h) const;
 
-  std::atomic<uint32_t> seq_{0};
-  std::atomic<int64_t> ref_ns_{0};
-  std::atomic<int64_t> offset_ns_{0};
-  std::atomic<double> skew_{0.0};
+  struct Slot {
+    std::atomic<int64_t> ref_ns{0};
+    std::atomic<int64_t> offset_ns{0};
+    std::atomic<double> skew{0.0};
+  };
+  std::array<Slot, kSlots> slots_{};
+  std::atomic<uint64_t> generation_{0};  // slots_[generation_ % kSlots] is the current map
   std::atomic<bool> known_{false};
   std::atomic<uint64_t> jumps_{0};
   std::atomic<uint64_t> reanchors_{0};
