@@ -172,7 +172,10 @@ void Pipeline::runEstimator(SweepSlot* slot, int64_t dequeued_ns, bool late) {
     st.last_packet_ns = slot->received_ns;
     st.assembled_ns = slot->assembled_ns;
     st.dequeued_ns = dequeued_ns;
-    st.outcome = late ? SweepOutcome::kLateInputs : SweepOutcome::kPublished;
+    st.ended_by_silence = slot->ended_by_silence;
+    st.outcome = late                  ? SweepOutcome::kLateInputs
+                 : st.ended_by_silence ? SweepOutcome::kEndedBySilence
+                                       : SweepOutcome::kPublished;
     if (late) Counters::bump(counters_.late_inputs);
   }
   const int64_t cpu0 = threadCpuNs();
@@ -253,7 +256,8 @@ void Pipeline::finishSweep(StageStamps& st, const PublishItem& item) {
   }
   const int64_t deadline_ns = static_cast<int64_t>(cfg_.deadline_ms) * 1'000'000;
   if (st.published_ns != 0) {
-    const int64_t latency_ns = st.published_ns - st.last_packet_ns;
+    // A sweep ended by silence was complete only once the silence was noticed (see SweepOutcome).
+    const int64_t latency_ns = st.published_ns - (st.ended_by_silence ? st.assembled_ns : st.last_packet_ns);
     latency_.add(static_cast<double>(latency_ns) * 1e-6);
     if (latency_ns > deadline_ns) {
       Counters::bump(counters_.deadline_misses);
@@ -311,7 +315,8 @@ void Pipeline::estimatorLoop(std::stop_token st) {
     if (pending != nullptr) {
       if (inputsCover(pending->sweep.t_end_ns)) {
         run_sweep = true;
-      } else if (now_ns - pending->received_ns >= max_wait_ns) {
+      } else if (now_ns - (pending->ended_by_silence ? pending->assembled_ns : pending->received_ns) >=
+                 max_wait_ns) {
         run_sweep = late = true;  // a sensor is late or gone: go on without it (counted, reported)
       }
     }

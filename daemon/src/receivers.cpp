@@ -205,6 +205,7 @@ void LidarReceiver::Impl::deliver(SweepInlet& inlet, int64_t last_mono_ns, int64
         for (Point& p : slot->sweep.points) p.t_ns += time_offset_ns;
       slot->first_packet_ns = sweep_first_mono_ns;
       slot->received_ns = received_ns;
+      slot->ended_by_silence = packet_t_first_ns == INT64_MAX;
       inlet.commit(slot);
     } else if (log_no_slot()) {
       spdlog::warn("lidar: sweep {} dropped, no free sweep buffer (estimator behind; {} so far)", src.seq,

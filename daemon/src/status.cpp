@@ -67,16 +67,19 @@ std::string outcomeName(const StageStamps& s) {
       return "late_inputs";
     case SweepOutcome::kDeadlineMiss:
       return "deadline_miss";
+    case SweepOutcome::kEndedBySilence:
+      return "ended_by_silence";
   }
   return "?";
 }
 
 size_t formatLatencyCsvRow(const StageStamps& s, char* buf, size_t size) {
   if (size == 0) return 0;
-  const std::string_view outcome = s.outcome == SweepOutcome::kPublished      ? "published"
-                                   : s.outcome == SweepOutcome::kLateInputs   ? "late_inputs"
-                                   : s.outcome == SweepOutcome::kDeadlineMiss ? "deadline_miss"
-                                                                              : "rejected:";
+  const std::string_view outcome = s.outcome == SweepOutcome::kPublished        ? "published"
+                                   : s.outcome == SweepOutcome::kLateInputs     ? "late_inputs"
+                                   : s.outcome == SweepOutcome::kDeadlineMiss   ? "deadline_miss"
+                                   : s.outcome == SweepOutcome::kEndedBySilence ? "ended_by_silence"
+                                                                                : "rejected:";
   const std::string_view reason =
       s.outcome != SweepOutcome::kRejected ? "" : (s.reject_reason.empty() ? "unknown" : s.reject_reason);
   const auto r = fmt::format_to_n(buf, size - 1, "{},{},{},{},{},{},{},{},{},{},{},{},{},{}{}\n", s.seq,

@@ -564,6 +564,57 @@ TEST(DaemonPipeline, ImuWithinTheHoldCoversTheSweepEnd) {
   EXPECT_EQ(p.counters().snapshot().late_inputs, 0u);
 }
 
+// A sweep that no next packet ended (the LiDAR fell silent; the receiver flushed it ~200 ms after its last
+// packet) is timed from its assembly: outcome ended_by_silence, no deadline miss. The same stamps without the
+// flag are a miss.
+TEST(DaemonPipeline, SweepEndedBySilenceIsTimedFromItsAssembly) {
+  NotifyLog log;
+  Notifier n([&](std::string_view s) { log.add(s); }, 0);
+  Config cfg = liwo::daemon::Config{};
+  cfg.mode = Mode::kLidar;
+  cfg.deadline_ms = 100;
+  const auto csv = std::filesystem::temp_directory_path() / ("liwo_sil_" + std::to_string(::getpid()) + ".csv");
+  cfg.logging.latency_csv = csv;
+  PipelineSlots slots;
+  slots.lidar = [&](std::stop_token st, SweepInlet& in) {
+    for (uint64_t k = 1; k <= 2; ++k) {
+      SweepSlot* s = in.acquire();
+      ASSERT_NE(s, nullptr);
+      s->sweep.seq = k;
+      s->sweep.t_begin_ns = static_cast<int64_t>(k) * 100'000'000;
+      s->sweep.t_end_ns = s->sweep.t_begin_ns + 100'000'000;
+      s->sweep.points.resize(8);
+      s->first_packet_ns = monotonicNs() - 300'000'000;
+      s->received_ns = monotonicNs() - 200'000'000;  // its last packet, 200 ms before the flush
+      s->ended_by_silence = k == 1;
+      in.commit(s);
+      std::this_thread::sleep_for(5ms);
+    }
+    while (!st.stop_requested()) std::this_thread::sleep_for(1ms);
+  };
+  slots.estimator = [&](const EstimatorInput& in) {
+    EstimatorOutput out;
+    if (in.sweep == nullptr) return out;
+    out.report = liwo::SweepReport{};
+    out.odometry = liwo::daemon::OdometryOut{};
+    return out;
+  };
+  slots.publish = [](const OdometryOut&) { return true; };
+  slots.report = [](const StatusReport&) {};
+  Pipeline p(cfg, slots, n, smallOptions());
+  ASSERT_TRUE(p.start());
+  for (int i = 0; i < 500 && p.counters().sweeps_processed.load() < 2; ++i) std::this_thread::sleep_for(2ms);
+  p.stop();
+  EXPECT_EQ(p.counters().deadline_misses.load(), 1u);
+  std::ifstream in(csv);
+  std::string line;
+  std::vector<std::string> outcomes;
+  std::getline(in, line);
+  while (std::getline(in, line)) outcomes.push_back(splitCsv(line).back());
+  EXPECT_EQ(outcomes, (std::vector<std::string>{"ended_by_silence", "deadline_miss"}));
+  std::filesystem::remove(csv);
+}
+
 TEST(DaemonPipeline, RejectedSweepsAreCountedByReasonWithTheirOutcome) {
   NotifyLog log;
   Notifier n([&](std::string_view s) { log.add(s); }, 0);

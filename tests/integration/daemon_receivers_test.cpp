@@ -141,6 +141,7 @@ Config rxConfig(const RecordingManifest& m, int port_offset) {
 struct ReceivedSweep {
   Sweep sweep;
   int64_t first_packet_ns = 0, received_ns = 0, assembled_ns = 0;
+  bool ended_by_silence = false;
 };
 
 // The pipeline's receiving side without a Pipeline: channel, queue, counters, inlets, receiver threads and a
@@ -171,7 +172,7 @@ struct Rig {
         if (s == nullptr) continue;
         {
           std::lock_guard lock(mutex);
-          sweeps.push_back({s->sweep, s->first_packet_ns, s->received_ns, s->assembled_ns});
+          sweeps.push_back({s->sweep, s->first_packet_ns, s->received_ns, s->assembled_ns, s->ended_by_silence});
         }
         channel.recycle(s);
       }
@@ -310,6 +311,8 @@ TEST(DaemonReceivers, SweepsAndImuEqualTheRecordingReader) {
     EXPECT_LE(r.first_packet_ns, r.received_ns);
     EXPECT_LE(r.received_ns, r.assembled_ns);
     EXPECT_LE(r.assembled_ns, monotonicNs());
+    // Only the last sweep was ended by the LiDAR's silence (the idle flush), every other by the next packet.
+    EXPECT_EQ(r.ended_by_silence, k + 1 == expected.size()) << "sweep " << k;
   }
 
   const std::vector<ImuSample> imu = rig.drainImu();

@@ -204,6 +204,18 @@ std::vector<SweepRow> fiveSweeps() {
   return parseCsv(csv, "five.csv");
 }
 
+// A sweep the LiDAR's silence ended (liwod flushed it 200 ms after its last packet) counts from its assembly,
+// as liwod times it: published, 30.1 ms end to end, no deadline miss.
+TEST(LatencyReport, SweepEndedBySilenceIsTimedFromItsAssembly) {
+  std::string csv = header();
+  csv += row(0, 1'000'000'000, {1000, 200'000, 50, 50, 4000, 25000, 900, 100}, 20'000'000, "ended_by_silence");
+  const Report r = analyse(parseCsv(csv, "silence.csv"), 100.0);
+  EXPECT_EQ(r.published, 1u);
+  EXPECT_EQ(r.deadline_misses, 0u);
+  EXPECT_NEAR(r.e2e_ms.max, 30.1, 1e-9);
+  EXPECT_EQ(r.outcomes.at("ended_by_silence"), 1u);
+}
+
 TEST(LatencyReport, StagesEndToEndDeadlineAndOutcomes) {
   const Report r = analyse(fiveSweeps(), 100.0);
   EXPECT_EQ(r.sweeps, 5u);

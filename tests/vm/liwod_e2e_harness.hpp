@@ -323,12 +323,17 @@ inline constexpr const char* kLatencyHeader =
 
 struct LatencyRow {
   uint64_t seq = 0;
-  int64_t t_end_ns = 0, last_packet_ns = 0, published_ns = 0, cpu_ns = 0;
+  int64_t t_end_ns = 0, last_packet_ns = 0, assembled_ns = 0, published_ns = 0, cpu_ns = 0;
   std::string outcome;
   bool published() const {
-    return outcome == "published" || outcome == "late_inputs" || outcome == "deadline_miss";
+    return outcome == "published" || outcome == "late_inputs" || outcome == "deadline_miss" ||
+           outcome == "ended_by_silence";
   }
-  double endToEndMs() const { return 1e-6 * static_cast<double>(published_ns - last_packet_ns); }
+  // From the last packet, or for a sweep the LiDAR's silence ended from its assembly (as liwod times it).
+  double endToEndMs() const {
+    return 1e-6 *
+           static_cast<double>(published_ns - (outcome == "ended_by_silence" ? assembled_ns : last_packet_ns));
+  }
 };
 
 // Throws on a wrong header or a row without 14 fields.
@@ -350,6 +355,7 @@ inline std::vector<LatencyRow> readLatencyCsv(const fs::path& p) {
     r.seq = std::stoull(f[0]);
     r.t_end_ns = std::stoll(f[1]);
     r.last_packet_ns = std::stoll(f[4]);
+    r.assembled_ns = std::stoll(f[5]);
     r.published_ns = std::stoll(f[11]);
     r.cpu_ns = std::stoll(f[12]);
     r.outcome = f[13];

@@ -49,7 +49,7 @@ std::vector<std::string_view> splitCommas(std::string_view line) {
 }
 
 bool knownOutcome(std::string_view o) {
-  if (o == "published" || o == "late_inputs" || o == "deadline_miss") return true;
+  if (o == "published" || o == "late_inputs" || o == "deadline_miss" || o == "ended_by_silence") return true;
   constexpr std::string_view kRejected = "rejected:";
   return o.size() > kRejected.size() && o.substr(0, kRejected.size()) == kRejected;
 }
@@ -97,7 +97,7 @@ std::vector<E2eSample> e2eSamples(const std::vector<SweepRow>& rows) {
   std::vector<E2eSample> out;
   for (const auto& r : rows) {
     if (!r.published() || r.stamp_ns[kLastPacket] == 0) continue;
-    out.push_back({ms(r.stamp_ns[kLastPacket] - t0) * 1e-3, ms(r.stamp_ns[kPublished] - r.stamp_ns[kLastPacket]),
+    out.push_back({ms(r.stamp_ns[kLastPacket] - t0) * 1e-3, ms(r.stamp_ns[kPublished] - r.latencyStartNs()),
                    r.cpu_ns > 0 ? ms(r.cpu_ns) : kNan});
   }
   if (out.empty()) throw std::runtime_error("no published sweep with a last-packet stamp: nothing to plot");
@@ -151,8 +151,8 @@ std::vector<SweepRow> parseCsv(std::string_view text, const std::string& file) {
     r.cpu_ns = nonNegative(file, line_no, "cpu_ns", f[12]);
     if (!knownOutcome(f[13]))
       throw text::ParseError(file, line_no,
-                             fmt::format("column 'outcome': '{}' is not published, late_inputs, deadline_miss or "
-                                         "rejected:<reason>",
+                             fmt::format("column 'outcome': '{}' is not published, late_inputs, deadline_miss, "
+                                         "ended_by_silence or rejected:<reason>",
                                          f[13]));
     r.outcome = std::string(f[13]);
     rows.push_back(std::move(r));
@@ -219,7 +219,7 @@ Report analyse(const std::vector<SweepRow>& rows, double deadline_ms) {
     if (row.published()) {
       ++r.published;
       if (last != 0) {
-        const double e = ms(row.stamp_ns[kPublished] - last);
+        const double e = ms(row.stamp_ns[kPublished] - row.latencyStartNs());
         e2e.push_back(e);
         missed = missed || e > deadline_ms;
       }

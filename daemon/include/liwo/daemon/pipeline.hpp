@@ -32,8 +32,13 @@ inline constexpr std::array<std::string_view, 9> kStageNames = {
 class SweepInlet {
  public:
   SweepInlet(SweepChannel& channel, Counters& counters) : channel_(channel), counters_(counters) {}
-  SweepSlot* acquire() { return channel_.acquire(); }  // nullptr: no buffer free, skip this sweep (counted)
-  void commit(SweepSlot* slot);                        // stamps received_ns if unset
+  // nullptr: no buffer free, skip this sweep (counted). A recycled buffer's flags are reset.
+  SweepSlot* acquire() {
+    SweepSlot* s = channel_.acquire();
+    if (s != nullptr) s->ended_by_silence = false;
+    return s;
+  }
+  void commit(SweepSlot* slot);  // stamps received_ns if unset
   void packet(bool accepted) { Counters::bump(accepted ? counters_.lidar_packets : counters_.lidar_rejected); }
 
  private:

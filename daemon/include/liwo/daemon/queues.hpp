@@ -40,6 +40,8 @@ struct SweepSlot {
   int64_t first_packet_ns = 0;  // the sweep's first packet arrived (0 if unknown)
   int64_t received_ns = 0;      // the last packet of the sweep arrived
   int64_t assembled_ns = 0;     // the sweep was complete and copied into this slot (set by SweepInlet::commit)
+  // No packet after it for a while (LiDAR silent, replay over): known complete only at assembled_ns.
+  bool ended_by_silence = false;
 };
 
 // Sweeps from one receiver to the estimator. All buffers are allocated in the constructor and circulate:

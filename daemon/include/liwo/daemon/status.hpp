@@ -24,8 +24,10 @@ struct SensorReport {
   uint64_t clock_jumps = 0;  // steps of the sensor's clock, absorbed
 };
 
-// What became of one sweep (the latency CSV's outcome column).
-enum class SweepOutcome { kPublished, kRejected, kLateInputs, kDeadlineMiss };
+// What became of one sweep (the latency CSV's outcome column). kEndedBySilence: published, a sweep that no
+// next packet ended (the LiDAR fell silent): its latency and deadline count from its assembly, the moment liwod
+// could know it was complete, not from its last packet (the silence detection's wait is not processing).
+enum class SweepOutcome { kPublished, kRejected, kLateInputs, kDeadlineMiss, kEndedBySilence };
 
 // CLOCK_MONOTONIC stamps of one sweep along the pipeline (0 = stage not reached); the latency CSV's row.
 struct StageStamps {
@@ -42,6 +44,7 @@ struct StageStamps {
   int64_t map_updated_ns = 0;   // + map update
   int64_t published_ns = 0;     // odometry written
   int64_t cpu_ns = 0;           // estimator thread CPU time of this sweep
+  bool ended_by_silence = false;
   SweepOutcome outcome = SweepOutcome::kPublished;
   std::string_view reject_reason;  // core's rejectReasonName when outcome is kRejected (static storage)
 };
@@ -57,7 +60,7 @@ size_t formatLatencyCsvRow(const StageStamps& s, char* buf, size_t size);
 std::string outcomeName(const StageStamps& s);
 // The core's reject reason as one CSV/status token (snake case, static storage).
 std::string_view rejectReasonToken(
-    SweepRejectReason r);  // published | rejected:<reason> | late_inputs | deadline_miss
+    SweepRejectReason r);  // published | rejected:<reason> | late_inputs | deadline_miss | ended_by_silence
 
 // Stage durations over one report period (ms): p50 and p99.
 struct StagePercentiles {

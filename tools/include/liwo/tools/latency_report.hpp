@@ -39,8 +39,13 @@ struct SweepRow {
   int64_t points = 0;
   int64_t stamp_ns[kStampCount] = {};  // CLOCK_MONOTONIC
   int64_t cpu_ns = 0;                  // estimator thread CPU time of the sweep
-  std::string outcome;                 // published | late_inputs | deadline_miss | rejected:<reason>
+  std::string outcome;  // published | late_inputs | deadline_miss | ended_by_silence | rejected:<reason>
   bool published() const { return stamp_ns[kPublished] != 0; }
+  // Where its end-to-end latency starts: the last packet, or for a sweep that no next packet ended (the LiDAR
+  // fell silent: ended_by_silence) its assembly, when liwod could first know it was complete.
+  int64_t latencyStartNs() const {
+    return outcome == "ended_by_silence" ? stamp_ns[kAssembled] : stamp_ns[kLastPacket];
+  }
 };
 
 // Parses the CSV text: the first line must be kCsvHeader (a trailing '\r' is accepted), every other non-empty
