@@ -256,8 +256,7 @@ void Pipeline::finishSweep(StageStamps& st, const PublishItem& item) {
   }
   const int64_t deadline_ns = static_cast<int64_t>(cfg_.deadline_ms) * 1'000'000;
   if (st.published_ns != 0) {
-    // A sweep ended by silence was complete only once the silence was noticed (see SweepOutcome).
-    const int64_t latency_ns = st.published_ns - (st.ended_by_silence ? st.assembled_ns : st.last_packet_ns);
+    const int64_t latency_ns = st.published_ns - st.latencyStartNs();
     latency_.add(static_cast<double>(latency_ns) * 1e-6);
     if (latency_ns > deadline_ns) {
       Counters::bump(counters_.deadline_misses);
@@ -315,8 +314,7 @@ void Pipeline::estimatorLoop(std::stop_token st) {
     if (pending != nullptr) {
       if (inputsCover(pending->sweep.t_end_ns)) {
         run_sweep = true;
-      } else if (now_ns - (pending->ended_by_silence ? pending->assembled_ns : pending->received_ns) >=
-                 max_wait_ns) {
+      } else if (now_ns - pending->completeNs() >= max_wait_ns) {
         run_sweep = late = true;  // a sensor is late or gone: go on without it (counted, reported)
       }
     }

@@ -42,6 +42,8 @@ struct SweepSlot {
   int64_t assembled_ns = 0;     // the sweep was complete and copied into this slot (set by SweepInlet::commit)
   // No packet after it for a while (LiDAR silent, replay over): known complete only at assembled_ns.
   bool ended_by_silence = false;
+  // When liwod could first know the sweep was complete: its last packet, or its assembly if silence ended it.
+  int64_t completeNs() const { return ended_by_silence ? assembled_ns : received_ns; }
 };
 
 // Sweeps from one receiver to the estimator. All buffers are allocated in the constructor and circulate:

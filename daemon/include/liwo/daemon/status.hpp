@@ -47,6 +47,8 @@ struct StageStamps {
   bool ended_by_silence = false;
   SweepOutcome outcome = SweepOutcome::kPublished;
   std::string_view reject_reason;  // core's rejectReasonName when outcome is kRejected (static storage)
+  // Where latency and deadline count from (as SweepSlot::completeNs).
+  int64_t latencyStartNs() const { return ended_by_silence ? assembled_ns : last_packet_ns; }
 };
 
 // The latency CSV's header line (without newline) and one row; the column order is a contract with
