@@ -341,6 +341,16 @@ std::vector<std::string> splitCsv(const std::string& line) {
   return out;
 }
 
+// The outcome column of a latency CSV, one entry per sweep row.
+std::vector<std::string> csvOutcomes(const std::filesystem::path& csv) {
+  std::ifstream in(csv);
+  std::string line;
+  std::vector<std::string> outcomes;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) outcomes.push_back(splitCsv(line).back());
+  return outcomes;
+}
+
 // A sweep waits until the IMU covers its end (counted on time), or until sync.max_wait_ms after its last packet
 // (counted late); meanwhile the IMU samples still reach the estimator and become poses.
 TEST(DaemonPipeline, SweepWaitsForImuCoverageThenTimesOutAsLate) {
@@ -606,11 +616,7 @@ TEST(DaemonPipeline, SweepEndedBySilenceIsTimedFromItsAssembly) {
   for (int i = 0; i < 500 && p.counters().sweeps_processed.load() < 2; ++i) std::this_thread::sleep_for(2ms);
   p.stop();
   EXPECT_EQ(p.counters().deadline_misses.load(), 1u);
-  std::ifstream in(csv);
-  std::string line;
-  std::vector<std::string> outcomes;
-  std::getline(in, line);
-  while (std::getline(in, line)) outcomes.push_back(splitCsv(line).back());
+  const std::vector<std::string> outcomes = csvOutcomes(csv);
   EXPECT_EQ(outcomes, (std::vector<std::string>{"ended_by_silence", "deadline_miss"}));
   std::filesystem::remove(csv);
 }
@@ -654,11 +660,7 @@ TEST(DaemonPipeline, RejectedSweepsAreCountedByReasonWithTheirOutcome) {
   ASSERT_TRUE(log.waitFor("STATUS=", 2));
   p.stop();
   EXPECT_EQ(p.counters().sweeps_rejected.load(), 1u);
-  std::ifstream in(csv);
-  std::string line;
-  std::vector<std::string> outcomes;
-  std::getline(in, line);
-  while (std::getline(in, line)) outcomes.push_back(splitCsv(line).back());
+  const std::vector<std::string> outcomes = csvOutcomes(csv);
   EXPECT_EQ(outcomes, (std::vector<std::string>{"published", "rejected:too_few_points", "published"}));
   std::filesystem::remove(csv);
   std::lock_guard lock(reports_m);
