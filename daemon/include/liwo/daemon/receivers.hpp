@@ -89,7 +89,7 @@ class SensorClock {
   int64_t correction_ns_ = 0;       // added to the IMU's stamps (sum of its absorbed steps)
   int64_t real_minus_mono_ns_ = 0;  // host CLOCK_REALTIME - CLOCK_MONOTONIC at the last sample
   bool have_mono_ = false;
-  double skew_now_ = 0.0;  // IMU thread's copy of skew_
+  double skew_now_ = 0.0;  // the IMU thread's current skew estimate (readers get it through slots_)
   // IMU-thread-only window state: per bucket the sample with the largest sensor - host difference (= the
   // smallest delay), as its host time and difference.
   std::array<int64_t, kBuckets> best_host_ns_{};
