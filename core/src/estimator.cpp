@@ -8,120 +8,27 @@
 #include <optional>
 #include <span>
 
+#include "ceres_backend.hpp"
 #include "liwo/core/consistency_factor.hpp"
 #include "liwo/core/imu_odometer_factor.hpp"
 #include "liwo/core/inertial_terms.hpp"
 #include "liwo/core/interpolation.hpp"
 #include "liwo/core/lm_solver.hpp"
 #include "liwo/core/manifold.hpp"
+#include "liwo/core/motion_prior_factor.hpp"
 #include "liwo/core/point_to_plane.hpp"
 #include "liwo/core/prediction.hpp"
 #include "liwo/core/preintegration.hpp"
 #include "liwo/core/preprocessing.hpp"
 #include "liwo/core/so3.hpp"
+#include "liwo/core/wheel_calibration.hpp"
+#include "liwo/core/wheel_observation.hpp"
 #include "liwo/core/wheel_slip.hpp"
 #include "liwo/core/wheel_velocity_factor.hpp"
 #include "liwo/core/wheel_yaw_rate_factor.hpp"
 
 namespace liwo {
 namespace {
-
-// Lidar mode's weak constant-velocity prior on the begin-to-end motion of the sweep:
-//   r = [ (R_b^T (p_e - p_b) - dp) / sigma_p ;  Log(dq^-1 q_b^-1 q_e) / sigma_q ]
-// with analytic Jacobians in liwo's right-perturbation convention (see manifold.hpp).
-class MotionPriorFactor final : public ceres::SizedCostFunction<6, 3, 4, 3, 4> {
- public:
-  MotionPriorFactor(const Eigen::Vector3d& dp, const Eigen::Quaterniond& dq, double sigma_p, double sigma_q) {
-    reset(dp, dq, sigma_p, sigma_q);
-  }
-  void reset(const Eigen::Vector3d& dp, const Eigen::Quaterniond& dq, double sigma_p, double sigma_q) {
-    dp_ = dp;
-    dq_inv_ = dq.conjugate();
-    wp_ = 1.0 / sigma_p;
-    wq_ = 1.0 / sigma_q;
-  }
-
-  bool Evaluate(double const* const* x, double* residuals, double** jac) const override {
-    const Eigen::Map<const Eigen::Vector3d> pb(x[0]), pe(x[2]);
-    const Eigen::Map<const Eigen::Quaterniond> qb(x[1]), qe(x[3]);
-    const Eigen::Matrix3d RbT = qb.toRotationMatrix().transpose();
-    const Eigen::Vector3d u = RbT * (pe - pb);
-    const Eigen::Quaterniond q_be = qb.conjugate() * qe;
-    const Eigen::Vector3d rq = so3::logQ(dq_inv_ * q_be);
-    Eigen::Map<Eigen::Matrix<double, 6, 1>> r(residuals);
-    r.head<3>() = wp_ * (u - dp_);
-    r.tail<3>() = wq_ * rq;
-    if (jac == nullptr) return true;
-    const Eigen::Matrix3d JrInv = so3::rightJacobianInverse(rq);
-    using J64 = Eigen::Matrix<double, 6, 4, Eigen::RowMajor>;
-    using J63 = Eigen::Matrix<double, 6, 3, Eigen::RowMajor>;
-    if (jac[0] != nullptr) {
-      Eigen::Map<J63> J(jac[0]);
-      J.setZero();
-      J.topRows<3>() = -wp_ * RbT;
-    }
-    if (jac[1] != nullptr) {
-      Eigen::Map<J64> J(jac[1]);
-      J.setZero();
-      J.block<3, 3>(0, 0) = wp_ * so3::hat(u);
-      J.block<3, 3>(3, 0) = -wq_ * JrInv * q_be.toRotationMatrix().transpose();
-    }
-    if (jac[2] != nullptr) {
-      Eigen::Map<J63> J(jac[2]);
-      J.setZero();
-      J.topRows<3>() = wp_ * RbT;
-    }
-    if (jac[3] != nullptr) {
-      Eigen::Map<J64> J(jac[3]);
-      J.setZero();
-      J.block<3, 3>(3, 0) = wq_ * JrInv;
-    }
-    return true;
-  }
-
- private:
-  Eigen::Vector3d dp_;
-  Eigen::Quaterniond dq_inv_;
-  double wp_, wq_;
-};
-
-// Stops Ceres once the injected clock passes the deadline; the state is then the last accepted iterate.
-class BudgetCallback final : public ceres::IterationCallback {
- public:
-  BudgetCallback(const Estimator::Clock& clock, int64_t deadline_ns) : clock_(clock), deadline_ns_(deadline_ns) {}
-  ceres::CallbackReturnType operator()(const ceres::IterationSummary& /*s*/) override {
-    if (clock_ && deadline_ns_ > 0 && clock_() > deadline_ns_) {
-      hit = true;
-      return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
-    }
-    return ceres::SOLVER_CONTINUE;
-  }
-  bool hit = false;
-
- private:
-  const Estimator::Clock& clock_;
-  int64_t deadline_ns_;
-};
-
-// Ceres backend: covariance of the end pose, (J^T J)^-1 of the last problem over [p_b, θ_b, p_e, θ_e, the free
-// rest]; `fallback` when the Jacobian cannot be formed or inverted.
-Eigen::Matrix<double, 6, 6> ceresEndCovariance(ceres::Problem& problem, StateBlocks& b, StateBlocks& e,
-                                               const Eigen::Matrix<double, 6, 6>& fallback) {
-  ceres::Problem::EvaluateOptions eo;
-  eo.parameter_blocks = {b.p, b.q, e.p, e.q};  // end pose at tangent columns 6..11
-  for (double* blk : {b.v, b.ba, b.bg, e.v, e.ba, e.bg})
-    if (problem.HasParameterBlock(blk) && !problem.IsParameterBlockConstant(blk))
-      eo.parameter_blocks.push_back(blk);
-  ceres::CRSMatrix J;
-  if (!problem.Evaluate(eo, nullptr, nullptr, nullptr, &J) || J.num_cols < 12) return fallback;
-  Eigen::MatrixXd H = Eigen::MatrixXd::Zero(J.num_cols, J.num_cols);
-  for (int r = 0; r < J.num_rows; ++r) {
-    for (int i = J.rows[r]; i < J.rows[r + 1]; ++i)
-      for (int k = J.rows[r]; k < J.rows[r + 1]; ++k) H(J.cols[i], J.cols[k]) += J.values[i] * J.values[k];
-  }
-  const Eigen::MatrixXd P = H.ldlt().solve(Eigen::MatrixXd::Identity(J.num_cols, J.num_cols));
-  return P.allFinite() ? Eigen::Matrix<double, 6, 6>(P.block<6, 6>(6, 6)) : fallback;
-}
 
 // A keypoint ready for residuals: the return in the IMU frame and its fraction of the sweep.
 struct Keypoint {
@@ -178,7 +85,7 @@ Eigen::Vector3d toWorld(const Keypoint& k, const Eigen::Vector3d& pb, const Eige
 
 // Everything processSweep needs per sweep, kept across sweeps so that a warm estimator does not allocate.
 struct Estimator::Workspace {
-  explicit Workspace(const EstimatorConfig& cfg) : points({}, cfg.lidar.huber_m), inertial(lm) {
+  explicit Workspace(const EstimatorConfig& cfg) : points({}, cfg.lidar.huber_m), inertial_terms(lm) {
     const std::size_t max_keys = cfg.preprocess.max_keypoints > 0 ? cfg.preprocess.max_keypoints : 4096;
     keys.reserve(max_keys);
     kps.reserve(max_keys);
@@ -187,62 +94,27 @@ struct Estimator::Workspace {
     points.reserve(max_keys);
     lm.reserveRows(max_keys);
     nbrs.reserve(cfg.lidar.neighbours);
+    wheel_scaled.reserve(10000);  // the wheel FIFO's bound
   }
   std::vector<Point> down, keys;
   std::vector<Keypoint> kps;
   std::vector<Association> assoc;
   std::vector<CachedPlane> planes;
   std::vector<Eigen::Vector3d> nbrs, pts_w;
+  std::vector<WheelSample> wheel_scaled;  // liwo: the buffered wheel samples at the calibrated scale
+  InertialTermsConfig inertial;           // cfg.inertial with the calibrated track
   Preintegration preint;
   // LM backend: the problem and the factor objects its residual blocks point at.
   LmProblem lm;
   PointToPlaneBatchFactor points;
   ConsistencyFactor lidar_consistency{NavState{}, Matrix15d::Identity()};
   MotionPriorFactor motion_prior{Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity(), 1.0, 1.0};
-  LmInertialTerms inertial;
+  LmInertialTerms inertial_terms;
+  // The final Gauss-Newton system, and what removes the wheel terms' share of it (wheel calibration).
+  Matrix30d H_final;
+  Vector30d g_final;
+  WheelShareWorkspace wheel_share;
 };
-
-std::string_view solverBackendName(SolverBackend b) {
-  return b == SolverBackend::kLm ? "lm" : "ceres";
-}
-
-std::optional<SolverBackend> parseSolverBackend(std::string_view name) {
-  if (name == "ceres") return SolverBackend::kCeres;
-  if (name == "lm") return SolverBackend::kLm;
-  return std::nullopt;
-}
-
-std::string_view statusName(EstimatorStatus s) {
-  switch (s) {
-    case EstimatorStatus::kInitialising:
-      return "initialising";
-    case EstimatorStatus::kTracking:
-      return "tracking";
-    case EstimatorStatus::kDegraded:
-      return "degraded";
-  }
-  return "unknown";
-}
-
-std::string_view rejectReasonName(SweepRejectReason r) {
-  switch (r) {
-    case SweepRejectReason::kNone:
-      return "none";
-    case SweepRejectReason::kEmptySweep:
-      return "empty sweep";
-    case SweepRejectReason::kTooFewPoints:
-      return "too few valid points";
-    case SweepRejectReason::kBadInterval:
-      return "bad sweep interval";
-    case SweepRejectReason::kNonMonotonic:
-      return "non-monotonic sweep time";
-    case SweepRejectReason::kSolverFailure:
-      return "solver failure";
-    case SweepRejectReason::kWaitingForInit:
-      return "waiting for static initialisation";
-  }
-  return "unknown";
-}
 
 namespace {
 // The static initialisation as configured; in liwo mode it may also start while driving (wheels give v).
@@ -258,8 +130,11 @@ Estimator::Estimator(const EstimatorConfig& cfg, Clock now_ns)
     : cfg_(cfg),
       now_ns_(std::move(now_ns)),
       map_(cfg.map),
+      wheel_cal_(cfg.wheel_calibration),
       static_init_(staticInitConfig(cfg)),
-      ws_(std::make_unique<Workspace>(cfg)) {}
+      ws_(std::make_unique<Workspace>(cfg)) {
+  cfg_.inertial.noise = cfg_.preintegration.noise;  // one source for every noise figure (estimator_config.hpp)
+}
 Estimator::~Estimator() = default;
 
 void Estimator::addImu(const ImuSample& s) {
@@ -418,10 +293,20 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     ++counters_.time_jumps;
     have_prev_end_ = false;  // the last motion says nothing about motion after a long gap
   }
+  // liwo: the wheels as calibrated so far (the raw samples stay in wheel_ for the calibration's own update).
+  std::span<const WheelSample> wheel = wheel_.span();
+  if (usesWheel(cfg_.mode) && cfg_.wheel_calibration.enabled) {
+    ws.wheel_scaled.clear();
+    for (const WheelSample& w : wheel) ws.wheel_scaled.push_back(wheel_cal_.scale().apply(w));
+    wheel = ws.wheel_scaled;
+  }
+  InertialTermsConfig& inertial_cfg = ws.inertial;
+  inertial_cfg = cfg_.inertial;
+  inertial_cfg.track_width_m = wheel_cal_.trackWidthM(cfg_.inertial.track_width_m);
   // lio / liwo: preintegrate [last end, sweep end] and predict with eqs. 7-8.
   Preintegration* preint = nullptr;
   if (inertial) {
-    ws.preint.reset(imu_.span(), wheel_.span(), last_end_.t_ns, sweep.t_end_ns, last_end_.ba, last_end_.bg,
+    ws.preint.reset(imu_.span(), wheel, last_end_.t_ns, sweep.t_end_ns, last_end_.ba, last_end_.bg,
                     cfg_.extrinsics.T_imu_wheel, cfg_.preintegration);
     if (ws.preint.stats().valid && ws.preint.stats().imu_steps > 0) {
       preint = &ws.preint;
@@ -475,7 +360,6 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   std::unique_ptr<ceres::Problem> problem;  // Ceres backend: the last round's problem, for the covariance
   LmProblem& lm = ws.lm;
   bool have_lm_problem = false;
-  const std::span<const WheelSample> wheel = wheel_.span();
   // One solve over the current associations; true if the time budget stopped it.
   const auto solveRoundCeres = [&]() -> bool {
     problem = std::make_unique<ceres::Problem>();
@@ -493,7 +377,7 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     }
     if (inertial) {  // consistency + IMU-odometer (+ wheel) residuals over the full states (eqs. 11-13)
       addInertialWheelResiduals(*problem, b, e, last_end_, preint, wheelAt(wheel, b.t_ns), wheelAt(wheel, e.t_ns),
-                                terms_mode, cfg_.inertial);
+                                terms_mode, inertial_cfg);
       if (!preint) {  // nothing constrains the end velocity and biases: hold them
         for (double* blk : {e.v, e.ba, e.bg})
           if (problem->HasParameterBlock(blk)) problem->SetParameterBlockConstant(blk);
@@ -531,8 +415,8 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
       lm.add(&ws.points, nullptr, {LmBlock::kPb, LmBlock::kQb, LmBlock::kPe, LmBlock::kQe});
     }
     if (inertial) {
-      addInertialWheelTerms(ws.inertial, b, e, last_end_, preint, wheelAt(wheel, b.t_ns), wheelAt(wheel, e.t_ns),
-                            terms_mode, cfg_.inertial);
+      addInertialWheelTerms(ws.inertial_terms, b, e, last_end_, preint, wheelAt(wheel, b.t_ns), wheelAt(wheel, e.t_ns),
+                            terms_mode, inertial_cfg);
       if (!preint) {  // nothing constrains the end velocity and biases: hold them
         lm.setConstant(LmBlock::kVe);
         lm.setConstant(LmBlock::kBae);
@@ -614,14 +498,14 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
 
   // --- covariance of the end pose: (J^T J)^-1 of the last problem over [p_b, θ_b, p_e, θ_e] ---
   const int64_t tc = now();
+  bool have_final_lin = false;  // LM backend: ws.H_final, ws.g_final hold the last problem's linearisation
   if (problem) {
     res.covariance_end = ceresEndCovariance(*problem, b, e, res.covariance_end);
   } else if (have_lm_problem) {
-    Matrix30d H;
-    Vector30d g;
     double cost = 0.0;
     Eigen::Matrix<double, 6, 6> P;
-    if (lm.linearize(b, e, H, g, cost) && endPoseCovariance(H, lm.freeBlocks(), &P)) res.covariance_end = P;
+    have_final_lin = lm.linearize(b, e, ws.H_final, ws.g_final, cost);
+    if (have_final_lin && endPoseCovariance(ws.H_final, lm.freeBlocks(), &P)) res.covariance_end = P;
   }
   rep.solve_ns += now() - tc;
 
@@ -641,12 +525,27 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
         preint->T_imu_wheel().linear().col(2).dot(so3::logQ(preint->delta().correctedGamma(res.state.end.bg)));
     yaw.valid = preint->stats().valid;
     const WheelSlipCheck slip = checkWheelSlip(wheel_slip_, res.state.end, wheel, preint->gyroAtEnd(),
-                                               preint->T_imu_wheel(), cfg_.inertial, cfg_.wheel_slip, yaw);
+                                               preint->T_imu_wheel(), inertial_cfg, cfg_.wheel_slip, yaw);
     rep.wheel_chi2 = slip.chi2;
     rep.wheel_yaw_chi2 = slip.yaw_chi2;
     rep.wheel_slip = slip.slipping;
     if (slip.slipping) ++counters_.wheel_slip_sweeps;
+    // Wheel calibration from what LiDAR + IMU alone say (wheel_observation.hpp). Not while slipping (the wheels
+    // lie), nor in a LiDAR-degenerate sweep (then nothing but the wheels observes the travel).
+    WheelCalibrationObservation obs;
+    const bool lidar_ok = rep.residuals >= lc.min_residuals &&
+                          rep.degeneracy_min_eigenvalue >= cfg_.solver.degenerate_min_eigenvalue;
+    if (have_final_lin && lidar_ok && !slip.slipping && terms_mode == Mode::kLiwo) {
+      obs = observeWithoutWheels(ws.wheel_share, ws.H_final, ws.g_final, lm.freeBlocks(), b, e, last_end_, *preint,
+                                 wheelAt(wheel, b.t_ns), wheelAt(wheel, e.t_ns), inertial_cfg, wheel_.span(),
+                                 cfg_.inertial.track_width_m, cfg_.preintegration.max_wheel_gap_ns);
+    }
+    wheel_cal_.update(obs);
   }
+  rep.wheel_scale_left = wheel_cal_.scale().left;
+  rep.wheel_scale_right = wheel_cal_.scale().right;
+  rep.wheel_track_scale = wheel_cal_.scale().track;
+  rep.wheel_calibration_converged = wheel_cal_.converged();
   if (!inertial)
     res.state.begin.v = res.state.end.v =
         (res.state.end.p - last_end_.p) / (1e-9 * static_cast<double>(sweep.t_end_ns - last_end_.t_ns));

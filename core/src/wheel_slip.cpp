@@ -23,13 +23,13 @@ double wheelVelocityChi2(const NavState& x, const WheelSample& wheel, const Eige
   return r.squaredNorm();
 }
 
-std::optional<double> wheelYawRad(std::span<const WheelSample> wheel, int64_t t0_ns, int64_t t1_ns,
-                                  double track_width_m, int64_t max_gap_ns) {
-  if (!(track_width_m > 0.0) || t1_ns <= t0_ns) return std::nullopt;
-  // The rates at the ends, interpolated (held just beyond the data): nothing when the data do not reach them.
+std::optional<Eigen::Vector2d> wheelTravelM(std::span<const WheelSample> wheel, int64_t t0_ns, int64_t t1_ns,
+                                            int64_t max_gap_ns) {
+  if (t1_ns <= t0_ns) return std::nullopt;
+  // The speeds at the ends, interpolated (held just beyond the data): nothing when the data do not reach them.
   const std::optional<WheelSample> w0 = wheelAt(wheel, t0_ns, max_gap_ns), w1 = wheelAt(wheel, t1_ns, max_gap_ns);
   if (!w0 || !w1) return std::nullopt;
-  const auto diff = [](const WheelSample& w) { return w.right_mps - w.left_mps; };
+  const auto lr = [](const WheelSample& w) { return Eigen::Vector2d(w.left_mps, w.right_mps); };
   auto it = std::lower_bound(wheel.begin(), wheel.end(), t0_ns,
                              [](const WheelSample& w, int64_t t) { return w.t_ns < t; });
   // A hole: consecutive samples further apart than max_gap_ns around any part of [t0, t1].
@@ -39,16 +39,24 @@ std::optional<double> wheelYawRad(std::span<const WheelSample> wheel, int64_t t0
   }
   // Trapezoids between the ends and the samples inside.
   int64_t t = t0_ns;
-  double v = diff(*w0), integral = 0.0;
+  Eigen::Vector2d v = lr(*w0), integral = Eigen::Vector2d::Zero();
   for (; it != wheel.end() && it->t_ns < t1_ns; ++it) {
     if (it->t_ns <= t) continue;
-    const double vn = diff(*it);
+    const Eigen::Vector2d vn = lr(*it);
     integral += 0.5 * (v + vn) * 1e-9 * static_cast<double>(it->t_ns - t);
     t = it->t_ns;
     v = vn;
   }
-  integral += 0.5 * (v + diff(*w1)) * 1e-9 * static_cast<double>(t1_ns - t);
-  return integral / track_width_m;
+  integral += 0.5 * (v + lr(*w1)) * 1e-9 * static_cast<double>(t1_ns - t);
+  return integral;
+}
+
+std::optional<double> wheelYawRad(std::span<const WheelSample> wheel, int64_t t0_ns, int64_t t1_ns,
+                                  double track_width_m, int64_t max_gap_ns) {
+  if (!(track_width_m > 0.0)) return std::nullopt;
+  const std::optional<Eigen::Vector2d> lr = wheelTravelM(wheel, t0_ns, t1_ns, max_gap_ns);
+  if (!lr) return std::nullopt;
+  return ((*lr)(1) - (*lr)(0)) / track_width_m;
 }
 
 bool updateWheelSlip(WheelSlipState& state, double chi2, const WheelSlipConfig& config) {

@@ -120,6 +120,7 @@ EstimatorConfig parseEstimatorConfig(const std::string& yaml_text, const std::st
   LidarModeConfig& lm = cfg.lidar_mode;
   InputGuardConfig& gu = cfg.guard;
   WheelSlipConfig& ws = cfg.wheel_slip;
+  WheelCalibrationConfig& wc = cfg.wheel_calibration;
   ImuWheelNoise& nz = cfg.preintegration.noise;
   const auto section = [&](std::map<std::string, H> keys) -> H {
     return [&c, keys](const YAML::Node& n, const std::string& k) { readSection(c, n, k, keys); };
@@ -182,11 +183,26 @@ EstimatorConfig parseEstimatorConfig(const std::string& yaml_text, const std::st
                  {"yaw_enter_chi2", D(ws.yaw_enter_chi2, 0, kBig)},
                  {"yaw_exit_chi2", D(ws.yaw_exit_chi2, 0, kBig)},
                  {"yaw_window_sweeps", I(ws.yaw_window_sweeps, 1, WheelSlipConfig::kMaxYawWindow)}})},
+       {"wheel_calibration",
+        section({{"enabled", B(wc.enabled)},
+                 {"prior_sigma_scale", D(wc.prior_sigma_scale, 0, 1, false)},
+                 {"prior_sigma_track", D(wc.prior_sigma_track, 0, 1, false)},
+                 {"random_walk_per_sqrt_s", D(wc.random_walk_per_sqrt_s, 0, 1, false)},
+                 {"displacement_sigma_m", D(wc.displacement_sigma_m, 1e-6, kBig)},
+                 {"yaw_sigma_rad", D(wc.yaw_sigma_rad, 1e-6, kBig)},
+                 {"gate_sigmas", D(wc.gate_sigmas, 0, kBig)},
+                 {"min_travel_m", D(wc.min_travel_m, 0, kBig, false)},
+                 {"converged_sigma", D(wc.converged_sigma, 0, 1)}})},
        // IMU noise under the same names as liwod's top-level noise section (liwod takes it from there).
        {"noise", section({{"acc_noise_density", D(nz.acc_noise_density, 0, 10)},
                           {"gyro_noise_density", D(nz.gyro_noise_density, 0, 1)},
                           {"acc_bias_random_walk", D(nz.acc_bias_rw, 0, 10)},
-                          {"gyro_bias_random_walk", D(nz.gyro_bias_rw, 0, 1)}})},
+                          {"gyro_bias_random_walk", D(nz.gyro_bias_rw, 0, 1)},
+                          {"wheel_speed_sigma_mps", D(nz.wheel_speed_sigma_mps, 0, 100)},
+                          {"wheel_lateral_sigma_mps", D(nz.wheel_lateral_sigma_mps, 0, 100)},
+                          {"wheel_speed_noise_density", D(nz.wheel_speed_noise_density, 0, 100)},
+                          {"wheel_lateral_noise_density", D(nz.wheel_lateral_noise_density, 0, 100)},
+                          {"wheel_yaw_rate_sigma_radps", D(nz.wheel_yaw_rate_sigma_radps, 0, 100)}})},
        {"guard", section({{"max_sweep_duration_s", Ns(gu.max_sweep_duration_ns, 0, 100, true)},
                           {"max_time_gap_s", Ns(gu.max_time_gap_ns, 0, 1e6, true)},
                           {"min_points", Z(gu.min_points, 0, 10'000'000)}})}});

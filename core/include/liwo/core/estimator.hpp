@@ -21,6 +21,7 @@
 #include "liwo/core/sweep_report.hpp"
 #include "liwo/core/types.hpp"
 #include "liwo/core/voxel_map.hpp"
+#include "liwo/core/wheel_calibration.hpp"
 
 namespace liwo {
 
@@ -93,6 +94,8 @@ class Estimator {
   const VoxelMap& map() const { return map_; }
   // The end state of the last accepted sweep (identity before the first).
   const NavState& lastState() const { return last_end_; }
+  // liwo: the wheel scale and track estimated so far (identity until the wheels have been observed).
+  const WheelCalibration& wheelCalibration() const { return wheel_cal_; }
 
  private:
   SweepResult reject(SweepResult r, SweepRejectReason reason);
@@ -104,6 +107,7 @@ class Estimator {
   EstimatorStatus status_ = EstimatorStatus::kInitialising;
   EstimatorCounters counters_;
   WheelSlipState wheel_slip_;
+  WheelCalibration wheel_cal_;
   bool initialised_ = false;
   NavState last_end_;
   NavState prev_end_;  // end state of the sweep before last (for the constant-velocity prediction)

@@ -12,6 +12,7 @@
 #include "liwo/core/static_init.hpp"
 #include "liwo/core/types.hpp"
 #include "liwo/core/voxel_map.hpp"
+#include "liwo/core/wheel_calibration.hpp"
 #include "liwo/core/wheel_slip.hpp"
 
 namespace liwo {
@@ -74,9 +75,10 @@ struct EstimatorConfig {
   // lio / liwo modes: static initialisation, preintegration and the inertial/wheel residuals. The estimator sets
   // inertial.gravity_w from the static initialisation and inertial.T_imu_wheel from extrinsics.
   StaticInitConfig static_init;
-  PreintegrationConfig preintegration;
+  PreintegrationConfig preintegration;  // .noise: every IMU and wheel noise figure (copied into inertial.noise)
   InertialTermsConfig inertial;
   WheelSlipConfig wheel_slip;  // liwo: drop the wheel terms while the wheel disagrees with IMU/LiDAR
+  WheelCalibrationConfig wheel_calibration;  // liwo: wheel scale per side and track, estimated online
 };
 
 }  // namespace liwo

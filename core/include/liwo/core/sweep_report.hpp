@@ -38,6 +38,10 @@ struct SweepReport {
   double wheel_chi2 = 0.0;
   double wheel_yaw_chi2 = 0.0;  // the yaw test's statistic (WheelSlipConfig::yaw_*); 0 when not evaluated
   bool wheel_slip = false;
+  // liwo: the online wheel calibration after this sweep (wheel_calibration.hpp): speed scale per side, track
+  // factor c (true track = configured / c), and whether every element's sigma is below its converged threshold.
+  double wheel_scale_left = 1.0, wheel_scale_right = 1.0, wheel_track_scale = 1.0;
+  bool wheel_calibration_converged = false;
 };
 
 }  // namespace liwo

@@ -64,6 +64,11 @@ struct WheelSlipCheck {
   bool slipping = false;   // the state after this sweep's update
 };
 
+// Integrals of the left and right wheel speeds over [t0_ns, t1_ns] in metres (samples linearly interpolated), or
+// nothing when the samples do not cover the interval to within max_gap_ns.
+std::optional<Eigen::Vector2d> wheelTravelM(std::span<const WheelSample> wheel, int64_t t0_ns, int64_t t1_ns,
+                                            int64_t max_gap_ns);
+
 // Integral of (right - left) / track_width_m over [t0_ns, t1_ns] (samples linearly interpolated), or nothing when
 // the samples do not cover the interval to within max_gap_ns.
 std::optional<double> wheelYawRad(std::span<const WheelSample> wheel, int64_t t0_ns, int64_t t1_ns,

@@ -1,0 +1,87 @@
+#pragma once
+// Online wheel calibration (issue #18): the true rear-wheel speeds are s_l v_l and s_r v_r (v_* the configured
+// diameters' speeds) and the true track is B / c (B the configured one). The state x = [s_l, s_r, c] is a slow
+// random walk with a prior N(1, sigma^2) per element, estimated by a Kalman filter from each sweep's solution:
+//   forward travel of the wheel-frame origin   D   = (s_l L + s_r R) / 2       (LiDAR + IMU solution)
+//   turn about the wheel z axis                Psi = c (s_r R - s_l L) / B     (gyro, at the solved bias)
+// with L, R the integrals of v_l, v_r over the sweep, summed over a window of consecutive sweeps before each update:
+// pulse quantisation and the solution's error do not grow with the window while the signal does. Observability: driving straight (L = R) D gives s_l + s_r
+// and Psi = 0 gives s_r - s_l; a turn (R != L) then separates c. At a standstill nothing is observed, and in a
+// LiDAR-degenerate sweep or while the wheel slips the update is skipped (the solution then follows the wheels and
+// says nothing about their scale). Slip and scale are told apart by size and persistence: an innovation beyond
+// gate_sigmas (a slip, a skid) is refused, a small lasting one moves the scale. docs/estimator-math.md.
+#include <Eigen/Core>
+#include <cstdint>
+
+#include "liwo/core/types.hpp"
+
+namespace liwo {
+
+struct WheelCalibrationConfig {
+  bool enabled = true;                  // false: the configured diameters and track are trusted as they are
+  double prior_sigma_scale = 0.02;      // s_l, s_r: 2 % (tyre pressure, load, wear)
+  double prior_sigma_track = 0.03;      // c: 3 %
+  double random_walk_per_sqrt_s = 2e-5; // slow drift of each element (tyre warm-up), per sqrt(second)
+  int window_sweeps = 10;               // consecutive usable sweeps summed into one update
+  // Floors of a window's noise, added to the solution's own variance of D and Psi (the observation's *_var):
+  double displacement_sigma_m = 0.02;   // D: a tick of pulse quantisation at each end of the window
+  double yaw_sigma_rad = 0.01;          // Psi: a tick per wheel over the track, plus gyro white noise
+  double gate_sigmas = 4.0;             // refuse a window's innovation beyond this (slip, skid, a bad sweep)
+  double min_travel_m = 0.05;           // per sweep: slower says too little about the scale (ends a window)
+  double converged_sigma = 0.002;       // both scales' sigmas below this and ...
+  double converged_sigma_track = 0.005; // ... the track's below this: converged (status, logs)
+};
+
+struct WheelScale {
+  double left = 1.0, right = 1.0, track = 1.0;  // s_l, s_r, c
+  WheelSample apply(const WheelSample& w) const { return {w.t_ns, left * w.left_mps, right * w.right_mps}; }
+};
+
+// What one sweep gives the filter; valid = false skips the update (the prediction still runs).
+struct WheelCalibrationObservation {
+  int64_t t_ns = 0;
+  double travel_m = 0.0;       // D: solved forward travel of the wheel-frame origin over the sweep
+  double yaw_rad = 0.0;        // Psi: gyro turn about the wheel z axis over the same interval
+  double left_int_m = 0.0;     // L = integral of the raw (configured-diameter) left speed
+  double right_int_m = 0.0;    // R
+  double track_width_m = 0.0;  // B, configured
+  // Variances of travel_m and yaw_rad from the solution's own uncertainty (added to the configured floors).
+  double travel_var_m2 = 0.0;
+  double yaw_var_rad2 = 0.0;
+  bool valid = false;
+};
+
+// h(x): the travel and yaw that scale x predicts for obs's wheel integrals, and dh/d[s_l, s_r, c] if H is given.
+Eigen::Vector2d predictWheelObservation(const WheelScale& x, const WheelCalibrationObservation& obs,
+                                        Eigen::Matrix<double, 2, 3>* H = nullptr);
+
+class WheelCalibration {
+ public:
+  explicit WheelCalibration(const WheelCalibrationConfig& cfg = {});
+
+  // Adds one sweep to the window (true) or, if it cannot be used, discards the window so far (false: windows are
+  // made of consecutive sweeps). A full window is one Kalman update after the random walk up to its end.
+  bool update(const WheelCalibrationObservation& obs);
+
+  const WheelScale& scale() const { return scale_; }
+  const Eigen::Matrix3d& covariance() const { return P_; }
+  bool converged() const;
+  uint64_t updates() const { return updates_; }
+  uint64_t refused() const { return refused_; }  // windows whose innovation was beyond the gate
+  // The configured track corrected by c: B / c.
+  double trackWidthM(double configured_m) const { return configured_m / scale_.track; }
+
+ private:
+  void correct(const WheelCalibrationObservation& window);
+
+  WheelCalibrationConfig cfg_;
+  WheelScale scale_;
+  WheelCalibrationObservation window_;  // sums of the sweeps so far
+  int window_count_ = 0;
+  Eigen::Matrix3d P_;
+  int64_t t_ns_ = 0;
+  bool have_t_ = false;
+  uint64_t updates_ = 0, refused_ = 0;
+};
+
+}  // namespace liwo
