@@ -110,10 +110,6 @@ struct Estimator::Workspace {
   ConsistencyFactor lidar_consistency{NavState{}, Matrix15d::Identity()};
   MotionPriorFactor motion_prior{Eigen::Vector3d::Zero(), Eigen::Quaterniond::Identity(), 1.0, 1.0};
   LmInertialTerms inertial_terms;
-  // The final Gauss-Newton system, and what removes the wheel terms' share of it (wheel calibration).
-  Matrix30d H_final;
-  Vector30d g_final;
-  WheelShareWorkspace wheel_share;
 };
 
 namespace {
@@ -498,14 +494,14 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
 
   // --- covariance of the end pose: (J^T J)^-1 of the last problem over [p_b, θ_b, p_e, θ_e] ---
   const int64_t tc = now();
-  bool have_final_lin = false;  // LM backend: ws.H_final, ws.g_final hold the last problem's linearisation
   if (problem) {
     res.covariance_end = ceresEndCovariance(*problem, b, e, res.covariance_end);
   } else if (have_lm_problem) {
+    Matrix30d H;
+    Vector30d g;
     double cost = 0.0;
     Eigen::Matrix<double, 6, 6> P;
-    have_final_lin = lm.linearize(b, e, ws.H_final, ws.g_final, cost);
-    if (have_final_lin && endPoseCovariance(ws.H_final, lm.freeBlocks(), &P)) res.covariance_end = P;
+    if (lm.linearize(b, e, H, g, cost) && endPoseCovariance(H, lm.freeBlocks(), &P)) res.covariance_end = P;
   }
   rep.solve_ns += now() - tc;
 
@@ -530,15 +526,14 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     rep.wheel_yaw_chi2 = slip.yaw_chi2;
     rep.wheel_slip = slip.slipping;
     if (slip.slipping) ++counters_.wheel_slip_sweeps;
-    // Wheel calibration from what LiDAR + IMU alone say (wheel_observation.hpp). Not while slipping (the wheels
-    // lie), nor in a LiDAR-degenerate sweep (then nothing but the wheels observes the travel).
+    // Wheel calibration from the map-anchored travel (wheel_observation.hpp). Not while slipping (the wheels lie),
+    // nor in a LiDAR-degenerate sweep (then nothing but the wheels observes the travel).
     WheelCalibrationObservation obs;
     const bool lidar_ok = rep.residuals >= lc.min_residuals &&
                           rep.degeneracy_min_eigenvalue >= cfg_.solver.degenerate_min_eigenvalue;
-    if (have_final_lin && lidar_ok && !slip.slipping && terms_mode == Mode::kLiwo) {
-      obs = observeWithoutWheels(ws.wheel_share, ws.H_final, ws.g_final, lm.freeBlocks(), b, e, last_end_, *preint,
-                                 wheelAt(wheel, b.t_ns), wheelAt(wheel, e.t_ns), inertial_cfg, wheel_.span(),
-                                 cfg_.inertial.track_width_m, cfg_.preintegration.max_wheel_gap_ns);
+    if (lidar_ok && !slip.slipping && terms_mode == Mode::kLiwo) {
+      obs = wheelCalibrationObservation(last_end_, res.state.end, *preint, wheel_.span(), cfg_.inertial.track_width_m,
+                                        cfg_.preintegration.max_wheel_gap_ns);
     }
     wheel_cal_.update(obs);
   }

@@ -306,11 +306,6 @@ LmSummary LmProblem::solve(StateBlocks& b, StateBlocks& e, const LmOptions& o) {
   return s;
 }
 
-void lmPlus(const StateBlocks& b, const StateBlocks& e, const Vector30d& dx, const std::array<bool, 10>& free_blocks,
-            StateBlocks& b_out, StateBlocks& e_out) {
-  plus(b, e, dx, free_blocks, b_out, e_out);
-}
-
 bool endPoseCovariance(const Matrix30d& H, const std::array<bool, 10>& free_blocks,
                        Eigen::Matrix<double, 6, 6>* covariance) {
   constexpr int kPe = 3 * static_cast<int>(LmBlock::kPe);

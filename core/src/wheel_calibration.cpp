@@ -29,8 +29,7 @@ bool WheelCalibration::update(const WheelCalibrationObservation& obs) {
   if (!cfg_.enabled) return false;
   const double L = obs.left_int_m, R = obs.right_int_m;
   if (!obs.valid || !(obs.track_width_m > 0.0) || !std::isfinite(obs.travel_m) || !std::isfinite(obs.yaw_rad) ||
-      !std::isfinite(L) || !std::isfinite(R) || !std::isfinite(obs.travel_var_m2) ||
-      !std::isfinite(obs.yaw_var_rad2) || 0.5 * std::abs(L + R) < cfg_.min_travel_m) {
+      !std::isfinite(L) || !std::isfinite(R) || 0.5 * std::abs(L + R) < cfg_.min_travel_m) {
     window_count_ = 0;
     return false;
   }
@@ -42,8 +41,6 @@ bool WheelCalibration::update(const WheelCalibrationObservation& obs) {
     window_.yaw_rad += obs.yaw_rad;
     window_.left_int_m += L;
     window_.right_int_m += R;
-    window_.travel_var_m2 += obs.travel_var_m2;  // sweeps' solution errors taken as independent
-    window_.yaw_var_rad2 += obs.yaw_var_rad2;
   }
   if (++window_count_ >= std::max(1, cfg_.window_sweeps)) {
     correct(window_);
@@ -63,8 +60,7 @@ void WheelCalibration::correct(const WheelCalibrationObservation& w) {
   const Eigen::Vector2d h = predictWheelObservation(scale_, w, &H);
   const Eigen::Vector2d nu = Eigen::Vector2d(w.travel_m, w.yaw_rad) - h;
   const Eigen::Matrix2d Rn =
-      Eigen::Vector2d(cfg_.displacement_sigma_m * cfg_.displacement_sigma_m + std::max(0.0, w.travel_var_m2),
-                      cfg_.yaw_sigma_rad * cfg_.yaw_sigma_rad + std::max(0.0, w.yaw_var_rad2))
+      Eigen::Vector2d(cfg_.displacement_sigma_m * cfg_.displacement_sigma_m, cfg_.yaw_sigma_rad * cfg_.yaw_sigma_rad)
           .asDiagonal();
   const Eigen::Matrix2d S = H * P_ * H.transpose() + Rn;
   const Eigen::Matrix2d S_inv = S.inverse();

@@ -121,6 +121,7 @@ EstimatorConfig parseEstimatorConfig(const std::string& yaml_text, const std::st
   InputGuardConfig& gu = cfg.guard;
   WheelSlipConfig& ws = cfg.wheel_slip;
   WheelCalibrationConfig& wc = cfg.wheel_calibration;
+  InertialTermsConfig& in = cfg.inertial;
   ImuWheelNoise& nz = cfg.preintegration.noise;
   const auto section = [&](std::map<std::string, H> keys) -> H {
     return [&c, keys](const YAML::Node& n, const std::string& k) { readSection(c, n, k, keys); };
@@ -183,6 +184,10 @@ EstimatorConfig parseEstimatorConfig(const std::string& yaml_text, const std::st
                  {"yaw_enter_chi2", D(ws.yaw_enter_chi2, 0, kBig)},
                  {"yaw_exit_chi2", D(ws.yaw_exit_chi2, 0, kBig)},
                  {"yaw_window_sweeps", I(ws.yaw_window_sweeps, 1, WheelSlipConfig::kMaxYawWindow)}})},
+       {"inertial", section({{"use_yaw_rate", B(in.use_yaw_rate)},
+                             {"wheel_non_holonomic", B(in.wheel_non_holonomic)},
+                             {"wheel_huber_sigmas", D(in.wheel_huber_sigmas, 0, kBig, false)},
+                             {"imu_huber_chi", D(in.imu_huber_chi, 0, kBig, false)}})},
        {"wheel_calibration",
         section({{"enabled", B(wc.enabled)},
                  {"prior_sigma_scale", D(wc.prior_sigma_scale, 0, 1, false)},

@@ -176,10 +176,6 @@ class LmInertialTerms final : public InertialTermSink {
   Huber imu_loss_, wheel_loss_;
 };
 
-// x ⊕ dx over the free blocks (quaternions through RightQuaternionManifold), as the solver steps.
-void lmPlus(const StateBlocks& b, const StateBlocks& e, const Vector30d& dx, const std::array<bool, 10>& free_blocks,
-            StateBlocks& b_out, StateBlocks& e_out);
-
 // Marginal covariance of the end pose [p_e, θ_e] from the information of all free blocks (begin state and the
 // other end blocks marginalised: the block of H^-1, i.e. the inverse of the Schur complement). Non-free
 // dimensions are decoupled first. False if H is not positive definite on the free dimensions.

@@ -23,9 +23,8 @@ struct WheelCalibrationConfig {
   double prior_sigma_track = 0.03;      // c: 3 %
   double random_walk_per_sqrt_s = 2e-5; // slow drift of each element (tyre warm-up), per sqrt(second)
   int window_sweeps = 10;               // consecutive usable sweeps summed into one update
-  // Floors of a window's noise, added to the solution's own variance of D and Psi (the observation's *_var):
-  double displacement_sigma_m = 0.02;   // D: a tick of pulse quantisation at each end of the window
-  double yaw_sigma_rad = 0.01;          // Psi: a tick per wheel over the track, plus gyro white noise
+  double displacement_sigma_m = 0.03;   // a window's D: the map registration at both ends, a tick at each end
+  double yaw_sigma_rad = 0.01;          // a window's Psi: a tick per wheel over the track, plus gyro white noise
   double gate_sigmas = 4.0;             // refuse a window's innovation beyond this (slip, skid, a bad sweep)
   double min_travel_m = 0.05;           // per sweep: slower says too little about the scale (ends a window)
   double converged_sigma = 0.002;       // both scales' sigmas below this and ...
@@ -45,9 +44,6 @@ struct WheelCalibrationObservation {
   double left_int_m = 0.0;     // L = integral of the raw (configured-diameter) left speed
   double right_int_m = 0.0;    // R
   double track_width_m = 0.0;  // B, configured
-  // Variances of travel_m and yaw_rad from the solution's own uncertainty (added to the configured floors).
-  double travel_var_m2 = 0.0;
-  double yaw_var_rad2 = 0.0;
   bool valid = false;
 };
 
