@@ -4,27 +4,35 @@
 # status is the verdict. This is how liwod's unit (Type=notify, watchdog, Restart=, sandboxing, DynamicUser) is
 # tested under a real service manager on machines whose PID 1 is not systemd. The guest also has vcan0.
 #
-# Usage: tests/vm/systemd-vm.sh [--unit FILE]... [--timeout SEC] [--keep] CHECK_SCRIPT [ARGS...]
+# Usage: tests/vm/systemd-vm.sh [--unit FILE]... [--file PATH]... [--timeout SEC] [--keep] CHECK_SCRIPT [ARGS...]
 #   --unit FILE    copied into the guest's /etc/systemd/system/ (repeatable; drop-in dirs: NAME.service.d/x.conf
 #                  via --unit-dropin NAME.service FILE)
 #   --unit-dropin UNIT FILE   installed as /etc/systemd/system/UNIT.d/FILE's basename
+#   --file PATH    file or folder (symlinks followed) staged for the guest as /opt/liwo-vm/BASENAME (repeatable;
+#                  names must differ); the check finds the folder in $LIWO_VM_STAGE
 #   --env K=V      environment variable for the check script (repeatable)
 #   --timeout SEC  wall-clock limit of the QEMU run (default $LIWO_VM_TIMEOUT, else 300)
 #   --keep         keep the work folder and print its path
-# The host tree is visible at the same paths in the guest (read-only); the check script writes to /tmp or
-# /var/lib (tmpfs). Exit status: the check script's (0 = pass); 2 = harness problem; 124 = timeout.
+# The guest sees the host's / read-only, except /tmp, /var/{tmp,log,cache,lib} and /run, which are empty tmpfs
+# there (a checkout or build under /tmp is invisible), and a sandboxed unit sees less still (ProtectHome=,
+# PrivateTmp=). So whatever the check needs from a checkout or build comes in with --file, through a read-only
+# 9p share of a copy, never by its host path; CHECK_SCRIPT itself is staged the same way and runs from
+# /opt/liwo-vm. An ARG or --env value naming a host path under those tmpfs folders is refused (exit 2). The check
+# script writes to /tmp or /var/lib (tmpfs). Exit status: the check script's (0 = pass); 2 = harness problem;
+# 124 = timeout.
 set -euo pipefail
 
 die() { echo "systemd-vm: error: $*" >&2; exit 2; }
 log() { echo "systemd-vm: $*" >&2; }
 
-units=() dropins=() envs=() keep=0
+units=() dropins=() files=() envs=() keep=0
 vm_timeout=${LIWO_VM_TIMEOUT:-300}
 cache=${LIWO_VM_CACHE:-${XDG_CACHE_HOME:-${HOME:-/tmp}/.cache}/liwo-vm}
 while (($#)); do
   case "$1" in
     --unit) units+=("$(realpath "$2")"); shift 2 ;;
     --unit-dropin) dropins+=("$2=$(realpath "$3")"); shift 3 ;;
+    --file) files+=("$(realpath "$2")"); shift 2 ;;
     --env) envs+=("$2"); shift 2 ;;
     --timeout) vm_timeout=$2; shift 2 ;;
     --keep) keep=1; shift ;;
@@ -36,6 +44,22 @@ done
 (($#)) || die "no check script given (see --help)"
 check=$(realpath "$1"); shift
 [ -x "$check" ] || die "check script is not executable: $check"
+for f in "${files[@]}"; do [ -e "$f" ] || die "no such file: $f"; done
+# Folders the guest's stage 1 covers with an empty tmpfs: host scratch and state stay out of the guest
+# (tmpfiles and services would crawl them over 9p), and so does anything stored below them.
+tmpfs_dirs="tmp var/tmp var/log var/cache var/lib run"
+guest_stage=/opt/liwo-vm
+hidden_in_guest() {  # hidden_in_guest PATH: PATH exists here but the guest cannot see it
+  local p d
+  [[ "$1" == /* ]] && [ -e "$1" ] || return 1
+  p=$(realpath "$1")  # the guest resolves symlinks too: judge where they lead
+  for d in $tmpfs_dirs; do [[ "$p" == "/$d/"* ]] && return 0; done
+  return 1
+}
+for a in "$@" "${envs[@]#*=}"; do  # fail here, on every machine, not only where the checkout is under /tmp
+  ! hidden_in_guest "$a" || die "'$a' is under a folder the guest replaces with an empty tmpfs" \
+    "($tmpfs_dirs): stage it with --file and use its path under \$LIWO_VM_STAGE ($guest_stage)"
+done
 [ -x /lib/systemd/systemd ] || die "/lib/systemd/systemd not found: this harness boots the host's systemd"
 for t in qemu-system-x86_64 xz dpkg-deb apt-get apt-cache timeout flock; do
   command -v "$t" >/dev/null || die "$t not found: run scripts/setup"
@@ -95,6 +119,22 @@ cleanup() { if ((keep)); then log "kept $work"; else rm -rf "$work"; fi; }
 trap cleanup EXIT
 root=$work/root
 mkdir -p "$root"/{bin,proc,sys,dev,lower,upper,newroot,lib/mods,stage/units,stage/dropins}
+# The guest's /opt/liwo-vm: copies (not links: the guest would resolve a link to the host path) of the check
+# script and the --file paths, exported read-only over 9p, so nothing the check uses depends on where the
+# checkout or build lives on this host.
+stage=$work/stage
+mkdir -m 755 "$stage"
+stage_copy() {
+  local name
+  name=$(basename "$1")
+  [ ! -e "$stage/$name" ] || die "two staged files are named $name (the check script's name counts too)"
+  cp -RL --preserve=mode,timestamps "$1" "$stage/$name"
+}
+stage_copy "$check"
+for f in "${files[@]}"; do stage_copy "$f"; done
+chmod -R a+rX "$stage"  # like an installed tree: a unit's DynamicUser must read it, whatever umask made the files
+echo "$tmpfs_dirs" >"$root/stage/tmpfs-dirs"
+echo "$guest_stage" >"$root/stage/guest-stage"
 cp "$busybox" "$root/bin/busybox"
 ln -s busybox "$root/bin/sh"
 cp "$kdir"/modules/*.ko "$root/lib/mods/"
@@ -106,8 +146,9 @@ done
 # The check runs as a oneshot service; its verdict leaves through isa-debug-exit ((rc << 1) | 1).
 {
   echo '#!/bin/sh'
+  printf 'export LIWO_VM_STAGE=%q\n' "$guest_stage"
   for e in "${envs[@]}"; do printf 'export %q\n' "$e"; done
-  printf '%q ' "$check" "$@"
+  printf '%q ' "$guest_stage/$(basename "$check")" "$@"
   echo '>/dev/ttyS1 2>&1'
   cat <<'RUN'
 rc=$?
@@ -150,7 +191,11 @@ mount -t tmpfs -o size=512m tmpfs /upper
 mkdir -p /upper/u /upper/w
 mount -t overlay overlay -o lowerdir=/lower,upperdir=/upper/u,workdir=/upper/w /newroot || fail "overlay"
 # Host scratch and state folders stay out of the guest: tmpfiles and services would crawl them over 9p.
-for d in tmp var/tmp var/log var/cache var/lib run; do mount -t tmpfs tmpfs /newroot/$d || fail "tmpfs $d"; done
+for d in $(cat /stage/tmpfs-dirs); do mount -t tmpfs tmpfs /newroot/$d || fail "tmpfs $d"; done
+# What the check needs (staged by the host script): read-only, outside every folder a tmpfs or a sandbox hides.
+stage=/newroot$(cat /stage/guest-stage)
+mkdir -p "$stage" || fail "mkdir $stage"
+mount -t 9p -o trans=virtio,version=9p2000.L,ro,msize=262144 liwostage "$stage" || fail "9p mount of the stage"
 mkdir -p /newroot/etc/systemd/system
 cp -r /stage/units/. /newroot/etc/systemd/system/
 cp -r /stage/dropins/. /newroot/etc/systemd/system/ 2>/dev/null
@@ -174,6 +219,7 @@ timeout --kill-after=5 "$vm_timeout" qemu-system-x86_64 \
   -serial "file:$work/console.log" -serial "file:$work/results.log" \
   -device isa-debug-exit,iobase=0xf4,iosize=0x04 \
   -virtfs local,path=/,mount_tag=hostroot,security_model=none,readonly=on,multidevs=remap \
+  -virtfs "local,path=${stage//,/,,},mount_tag=liwostage,security_model=none,readonly=on" \
   -kernel "$kernel" -initrd "$work/initramfs.cpio" \
   -append "console=ttyS0 quiet loglevel=3 panic=-1 rdinit=/init systemd.show_status=0 systemd.mask=systemd-tmpfiles-clean.timer systemd.mask=systemd-journal-flush.service"
 qrc=$?

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # ctest vm.systemd_liwod: liwod's real unit under real systemd (in QEMU via systemd-vm.sh). Makes a short
-# simulated recording on the host first (the guest sees the host tree read-only), then runs
+# simulated recording on the host first (simulating under emulation would take minutes), stages it with the
+# programs the check needs (the guest cannot see this build by its path when it lives under /tmp), then runs
 # systemd_liwod_check.sh in the guest.  Usage: tests/vm/systemd_liwod.sh BUILD_DIR
 set -euo pipefail
 build=$(realpath "$1")
@@ -22,4 +23,5 @@ Environment=LIWO_VM_SLOW=1
 CONF
 exec "$here/systemd-vm.sh" --timeout "${LIWO_VM_TIMEOUT:-600}" --env RATE=0.25 --env RESUME_LIMIT_S=60 --env STOP_LIMIT_S=10 \
   --unit "$build/systemd/liwod.service" --unit-dropin liwod.service "$work/vm.conf" \
-  "$here/systemd_liwod_check.sh" "$build" "$work/rec" "$work"
+  --file "$build/daemon/liwod" --file "$build/tools/liwo-replay" --file "$build/tools/liwo-echo" --file "$work/rec" \
+  "$here/systemd_liwod_check.sh"

@@ -1,6 +1,7 @@
 #!/bin/sh
 # Runs inside the systemd guest of tests/vm/systemd-vm.sh (PID 1 = systemd), as root.
-# Usage: systemd_liwod_check.sh BUILD_DIR RECORDING_DIR WORK_DIR
+# Usage: systemd_liwod_check.sh (no arguments): liwod, liwo-replay, liwo-echo and the recording rec/ are staged
+# in $LIWO_VM_STAGE by tests/vm/systemd_liwod.sh; the host's build folder is not used (the guest may not see it).
 # Checks liwod's real unit (systemd/liwod.service.in as installed by the build) under systemd:
 #   1. Type=notify: `systemctl start` returns once liwod sent READY=1, i.e. after the sensors were seen;
 #   2. odometry is published on DDS;
@@ -10,7 +11,8 @@
 #   5. `systemctl stop` (SIGTERM) ends it cleanly (exit 0) within 1 s.
 # LiDAR-only mode: it needs no standstill to initialise, so a restart while driving resumes at once.
 set -u
-build=$1 rec=$2 work=$3
+stage=${LIWO_VM_STAGE:?not in the guest of tests/vm/systemd-vm.sh}
+rec=$stage/rec work=${TMPDIR:-/tmp}
 RESUME_LIMIT_S=${RESUME_LIMIT_S:-2.0}
 STOP_LIMIT_S=${STOP_LIMIT_S:-1.0}
 RATE=${RATE:-1}
@@ -27,14 +29,14 @@ elapsed() { echo "$2 - $1" | bc -l 2>/dev/null || awk "BEGIN{print $2 - $1}"; }
 export CYCLONEDDS_URI='<CycloneDDS><Domain id="any"><General><Interfaces><NetworkInterface address="127.0.0.1"/></Interfaces><AllowMulticast>false</AllowMulticast></General><Discovery><ParticipantIndex>auto</ParticipantIndex><Peers><Peer address="127.0.0.1"/></Peers></Discovery></Domain></CycloneDDS>'
 domain=7
 echo_odom() {  # echo_odom COUNT TIMEOUT_S: exit 0 once COUNT odometry messages arrived
-  "$build/tools/liwo-echo" --domain "$domain" --topic rt/liwo/odometry --count "$1" --timeout "$2" >/dev/null 2>&1
+  "$stage/liwo-echo" --domain "$domain" --topic rt/liwo/odometry --count "$1" --timeout "$2" >/dev/null 2>&1
 }
 
 # The installed layout the unit expects: /usr/local/bin/liwod and /usr/local/etc/liwo/ (the guest's / is an
-# overlay, so this does not touch the host).
+# overlay, so this does not touch the host). A copy, as `cmake --install` makes: the unit runs it sandboxed.
 mkdir -p /usr/local/bin /usr/local/etc/liwo
-ln -sf "$build/daemon/liwod" /usr/local/bin/liwod
-"$build/tools/liwo-replay" --recording "$rec" --print-config >/usr/local/etc/liwo/liwod.yaml || { echo "FAIL: --print-config"; exit 1; }
+cp "$stage/liwod" /usr/local/bin/liwod || { echo "FAIL: no staged liwod"; exit 1; }
+"$stage/liwo-replay" --recording "$rec" --print-config >/usr/local/etc/liwo/liwod.yaml || { echo "FAIL: --print-config"; exit 1; }
 # LiDAR-only, the test's DDS domain; the rest as the recording says.
 sed -i -e 's/^mode: .*/mode: lidar/' /usr/local/etc/liwo/liwod.yaml
 printf 'dds:\n  domain: %s\n' "$domain" >>/usr/local/etc/liwo/liwod.yaml
@@ -43,7 +45,7 @@ printf 'CYCLONEDDS_URI=%s\n' "$CYCLONEDDS_URI" >/usr/local/etc/liwo/liwod.env
 # The unit is the one the build configured (RestartSec=500ms, WatchdogSec=2s), installed by the harness.
 systemctl daemon-reload
 
-"$build/tools/liwo-replay" --recording "$rec" --only lidar --loop --rate "$RATE" >"$work/replay.log" 2>&1 &
+"$stage/liwo-replay" --recording "$rec" --only lidar --loop --rate "$RATE" >"$work/replay.log" 2>&1 &
 replay=$!
 
 t0=$(now)
