@@ -100,6 +100,10 @@ if(TARGET liwod AND TARGET liwo-replay)
   add_test(NAME vm.systemd_liwod COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm/systemd_liwod.sh ${CMAKE_BINARY_DIR})
   set_tests_properties(vm.systemd_liwod PROPERTIES LABELS "vm;systemd" TIMEOUT 900)
 endif()
+# That guest's staging (issue #16): a check gets its script, files and programs wherever the checkout and build
+# live; the test stages them from /tmp, which the guest hides. One boot, ~30 s.
+add_test(NAME vm.systemd_vm_stage COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm/systemd_vm_stage.sh)
+set_tests_properties(vm.systemd_vm_stage PROPERTIES LABELS "vm;systemd" TIMEOUT 300)
 # The liwod end-to-end chain inside QEMU is already ~17x slower than native under software emulation; an ASan
 # build of it cannot keep up with a 1x replay, so it carries label e2e, which the ASan test preset skips.
 if(TEST vm.liwod_e2e_test)
