@@ -104,6 +104,9 @@ endif()
 # live; the test stages them from /tmp, which the guest hides. One boot, ~30 s.
 add_test(NAME vm.systemd_vm_stage COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm/systemd_vm_stage.sh)
 set_tests_properties(vm.systemd_vm_stage PROPERTIES LABELS "vm;systemd" TIMEOUT 300)
+# run-in-vm.sh's guest copies sit at the paths the caller named, under /tmp and through a symlink (#16). ~10 s.
+add_test(NAME vm.run_in_vm_paths COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm/run_in_vm_paths.sh)
+set_tests_properties(vm.run_in_vm_paths PROPERTIES LABELS vm TIMEOUT 200 SKIP_RETURN_CODE 77)
 # The liwod end-to-end chain inside QEMU is already ~17x slower than native under software emulation; an ASan
 # build of it cannot keep up with a 1x replay, so it carries label e2e, which the ASan test preset skips.
 if(TEST vm.liwod_e2e_test)

@@ -7,6 +7,8 @@
 # Usage: tests/vm/run-in-vm.sh [options] TEST_BINARY...
 #   --bin PATH       extra executable for the guest (copied with its libraries, same path); repeatable
 #   --file PATH      extra file or folder for the guest (same absolute path); repeatable
+# Guest copies sit at the absolute path as named (symlinks in it kept, not resolved): a test looks files up by the
+# paths CMake and ctest gave it (LIWO_BINARY_DIR, LIWO_SOURCE_DIR), which keep a symlinked checkout's link.
 #   --vm             use the VM even if this host has vcan
 #   --host           never use the VM (fail if vcan is unavailable here)
 #   --cache DIR      kernel cache (default $LIWO_VM_CACHE, else ${XDG_CACHE_HOME:-~/.cache}/liwo-vm)
@@ -27,8 +29,8 @@ vm_timeout=${LIWO_VM_TIMEOUT:-150}
 smp=${LIWO_VM_SMP:-1}
 while (($#)); do
   case "$1" in
-    --bin) extra_bins+=("$(realpath "$2")"); shift 2 ;;
-    --file) extra_files+=("$(realpath "$2")"); shift 2 ;;
+    --bin) extra_bins+=("$(realpath -s "$2")"); shift 2 ;;
+    --file) extra_files+=("$(realpath -s "$2")"); shift 2 ;;
     --vm) mode=vm; shift ;;
     --host) mode=host; shift ;;
     --cache) cache=$2; shift 2 ;;
@@ -37,7 +39,7 @@ while (($#)); do
     --keep) keep=1; shift ;;
     -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d; s/^# \{0,1\}//'; exit 0 ;;
     -*) die "unknown option $1" ;;
-    *) bins+=("$(realpath "$1")"); shift ;;
+    *) bins+=("$(realpath -s "$1")"); shift ;;
   esac
 done
 ((${#bins[@]})) || die "no test binaries given (see --help)"
@@ -165,7 +167,7 @@ copy_with_libs() {  # an executable at its own path plus every library ldd lists
   done < <({ ldd "$f" 2>/dev/null || true; } | awk '{for (i = 1; i <= NF; ++i) if ($i ~ /^\//) print $i}')
 }
 for b in "${bins[@]}" "${extra_bins[@]}"; do copy_with_libs "$b"; done
-for f in "${extra_files[@]}"; do mkdir -p "$root$(dirname "$f")"; cp -a "$f" "$root$f"; done
+for f in "${extra_files[@]}"; do mkdir -p "$root$(dirname "$f")"; cp -aL "$f" "$root$f"; done  # -L: a linked name too
 
 {  # the guest's environment: what CI and the sanitizers need, plus the harness contract
   echo "export LIWO_REQUIRE_VCAN=1 GTEST_COLOR=no HOME=/tmp TMPDIR=/tmp PATH=/bin"
