@@ -178,10 +178,13 @@ int main(int argc, char** argv) {
       "counters: lidar_packets {} lidar_rejected {} sweeps_received {} sweeps_dropped {} sweeps_processed {} "
       "sweeps_rejected {} late_inputs {} deadline_misses {} imu_received {} imu_rejected {} imu_overflows {} "
       "imu_lost {} imu_clock_jumps {} wheel_received {} wheel_rejected {} wheel_overflows {} wheel_lost {} "
-      "publish_errors {} poses_published {}",
+      "publish_errors {} poses_published {} odometry_published {} gap_odometry_published {} publish_overflows {}",
       c.lidar_packets, c.lidar_rejected, c.sweeps_received, c.sweeps_dropped, c.sweeps_processed,
       c.sweeps_rejected, c.late_inputs, c.deadline_misses, c.imu_received, c.imu_rejected, c.imu_overflows,
       c.imu_lost, c.imu_clock_jumps, c.wheel_received, c.wheel_rejected, c.wheel_overflows, c.wheel_lost,
-      c.publish_errors, c.poses_published);
+      c.publish_errors, c.poses_published, c.odometry_published, c.gap_odometry_published, c.publish_overflows);
+  // How long each thread was runnable without a CPU: drops and misses on a starved host are the host's.
+  for (const ThreadCpu& t : pipeline.threadCpu())
+    spdlog::info("cpu: {} ran {} ms, waited {} ms for a CPU", t.name, t.run_ns / 1'000'000, t.wait_ns / 1'000'000);
   return 0;
 }

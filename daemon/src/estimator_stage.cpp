@@ -237,6 +237,7 @@ void EstimatorStage::processSweep(const Sweep& sweep, EstimatorOutput& out) {
     out.odometry = odom;
     last_odom_t_ns_ = odom.t_ns;
   } else {
+    out.withheld = SweepWithheld::kBehindDeadReckoning;
     out.message = "sweep ends before the dead-reckoned odometry already published: state updated, not published";
   }
   end_cov_ = r.covariance_end;
@@ -268,10 +269,11 @@ void EstimatorStage::processSweep(const Sweep& sweep, EstimatorOutput& out) {
   }
 }
 
-void EstimatorStage::gapOdometry(EstimatorOutput& out) {
+void EstimatorStage::gapOdometry(EstimatorOutput& out, int64_t lidar_silent_ns) {
   if (!inertial_ || !have_end_) return;
   const int64_t since_end_ns = hr_.t_ns - hr_end_.t_ns;
   if (since_end_ns < kGapOdometryAfterNs) return;
+  if (lidar_silent_ns < kLidarSilentNs && consecutive_rejections_ == 0) return;  // late, not a gap
   // In a gap: degraded, and every call says so (the pipeline keeps the message of the newest call).
   state_ = EstimatorState::kDegraded;
   if (hr_.t_ns - last_gap_odom_t_ns_ < kGapOdometryPeriodNs) {
@@ -363,7 +365,7 @@ EstimatorOutput EstimatorStage::operator()(const EstimatorInput& in) {
       wheel_since_end_.push_back(w);
     }
   }
-  if (in.sweep == nullptr) gapOdometry(out);
+  if (in.sweep == nullptr) gapOdometry(out, in.lidar_silent_ns);
   if (in.sweep != nullptr) {
     // Sweeps: backwards only. A forward step is a LiDAR gap to the core (motion prior reset, IMU preintegrated
     // across), and a sweep stream fed faster than real time (a replay, a test) makes gaps look like jumps.

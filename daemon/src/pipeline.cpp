@@ -79,6 +79,17 @@ bool Pipeline::start() {
       if (const std::string err = applyThreadPolicy(name, cfg_.threads.of(name)); !err.empty())
         spdlog::error("thread {}: {}", name, err);
       body(st);
+      ThreadCpu cpu{name};
+      if (std::FILE* f = std::fopen("/proc/thread-self/schedstat", "r")) {
+        long long run = 0, wait = 0;
+        if (std::fscanf(f, "%lld %lld", &run, &wait) == 2) {
+          cpu.run_ns = run;
+          cpu.wait_ns = wait;
+          std::lock_guard lock(thread_cpu_m_);
+          thread_cpu_.push_back(cpu);
+        }
+        std::fclose(f);
+      }
     });
   };
   estimator_done_.store(false);
@@ -97,6 +108,11 @@ void Pipeline::stop() {
     if (t.joinable()) t.join();
   threads_.clear();
   if (latency_csv_ != nullptr) std::fflush(latency_csv_);
+}
+
+std::vector<ThreadCpu> Pipeline::threadCpu() const {
+  std::lock_guard lock(thread_cpu_m_);
+  return thread_cpu_;
 }
 
 bool Pipeline::sensorsSeen() const {
@@ -143,6 +159,8 @@ double msBetween(int64_t from_ns, int64_t to_ns) {
 
 void Pipeline::enqueue(const PublishItem& item) {
   if (publish_q_.push(item)) return;
+  // A sweep that never reaches the publisher has no CSV row and no odometry: it is a dropped sweep.
+  if (item.kind == PublishItem::Kind::kSweep) Counters::bump(counters_.sweeps_dropped);
   // Sized for seconds of poses: full means the publisher is stuck (the watchdog stops being fed, too).
   const uint64_t n = counters_.publish_overflows.fetch_add(1, std::memory_order_relaxed) + 1;
   if (n == 1 || n % 1000 == 0) spdlog::error("publisher queue full: {} items lost so far (publisher stalled?)", n);
@@ -180,7 +198,8 @@ void Pipeline::runEstimator(SweepSlot* slot, int64_t dequeued_ns, bool late) {
   }
   const int64_t cpu0 = threadCpuNs();
   st.inputs_ready_ns = monotonicNs();
-  const EstimatorOutput out = slots_.estimator({slot ? &slot->sweep : nullptr, imu_buf_, wheel_buf_});
+  const EstimatorOutput out =
+      slots_.estimator({slot ? &slot->sweep : nullptr, imu_buf_, wheel_buf_, lidar_silent_ns_});
   imu_buf_.clear();
   wheel_buf_.clear();
   sendState(out.state, out.message);
@@ -207,6 +226,7 @@ void Pipeline::runEstimator(SweepSlot* slot, int64_t dequeued_ns, bool late) {
   item_.has_report = out.report.has_value();
   if (out.report) item_.report = *out.report;
   item_.reject_reason = out.reject_reason;
+  item_.withheld = out.withheld;
   enqueue(item_);
   sweeps_.recycle(slot);
 }
@@ -216,8 +236,8 @@ void Pipeline::publishItem(const PublishItem& item) {
     case PublishItem::Kind::kPose:
       Counters::bump(slots_.publish_pose(item.odom) ? counters_.poses_published : counters_.publish_errors);
       return;
-    case PublishItem::Kind::kOdometry:
-      if (!slots_.publish(item.odom)) Counters::bump(counters_.publish_errors);
+    case PublishItem::Kind::kOdometry:  // dead-reckoned in a LiDAR gap: no sweep, no CSV row
+      Counters::bump(slots_.publish(item.odom) ? counters_.gap_odometry_published : counters_.publish_errors);
       return;
     case PublishItem::Kind::kState:
       state_ = item.state;
@@ -225,17 +245,24 @@ void Pipeline::publishItem(const PublishItem& item) {
       return;
     case PublishItem::Kind::kSweep: {
       StageStamps st = item.stamps;
+      SweepWithheld withheld = item.withheld;
+      // Published only once DDS took it: a failed write is a refused sweep, not a publication.
       if (item.has_odometry) {
-        if (!slots_.publish(item.odom)) Counters::bump(counters_.publish_errors);
-        st.published_ns = monotonicNs();
+        if (slots_.publish(item.odom)) {
+          st.published_ns = monotonicNs();
+          Counters::bump(counters_.odometry_published);
+        } else {
+          Counters::bump(counters_.publish_errors);
+          withheld = SweepWithheld::kPublishFailed;
+        }
       }
-      finishSweep(st, item);
+      finishSweep(st, item, withheld);
       return;
     }
   }
 }
 
-void Pipeline::finishSweep(StageStamps& st, const PublishItem& item) {
+void Pipeline::finishSweep(StageStamps& st, const PublishItem& item, SweepWithheld withheld) {
   Counters::bump(counters_.sweeps_processed);
   if (item.has_report) {
     const SweepReport& r = item.report;
@@ -247,12 +274,19 @@ void Pipeline::finishSweep(StageStamps& st, const PublishItem& item) {
       degeneracy_ = r.degeneracy_min_eigenvalue;
     }
   }
+  // Every refusal is decided and counted here, once: the CSV row, sweeps_rejected and the status's reasons agree.
   if (item.reject_reason != SweepRejectReason::kNone) {
     st.outcome = SweepOutcome::kRejected;
     st.reject_reason = rejectReasonToken(item.reject_reason);
     Counters::bump(counters_.sweeps_rejected);
     const auto i = static_cast<size_t>(item.reject_reason);
     if (i < rejected_by_reason_.size()) ++rejected_by_reason_[i];
+  } else if (st.published_ns == 0) {
+    if (withheld == SweepWithheld::kNone) withheld = SweepWithheld::kNoOdometry;
+    st.outcome = SweepOutcome::kRejected;
+    st.reject_reason = withheldToken(withheld);
+    Counters::bump(counters_.sweeps_rejected);
+    ++withheld_by_reason_[static_cast<size_t>(withheld)];
   }
   const int64_t deadline_ns = static_cast<int64_t>(cfg_.deadline_ms) * 1'000'000;
   if (st.published_ns != 0) {
@@ -263,10 +297,6 @@ void Pipeline::finishSweep(StageStamps& st, const PublishItem& item) {
       st.outcome = SweepOutcome::kDeadlineMiss;  // the stronger verdict over late_inputs
     }
     stage_ms_[7].add(static_cast<double>(latency_ns) * 1e-6);
-  } else if (st.outcome != SweepOutcome::kRejected) {
-    // Accepted but nothing to publish (e.g. still initialising): not a publication.
-    st.outcome = SweepOutcome::kRejected;
-    st.reject_reason = "not_published";
   }
   const auto add = [this](size_t i, int64_t from, int64_t to) {
     if (from != 0 && to != 0) stage_ms_[i].add(msBetween(from, to));
@@ -309,6 +339,15 @@ void Pipeline::estimatorLoop(std::stop_token st) {
         watchdog.due(now_ns))
       notifier_.watchdog();
     drainInputs();
+    // Packets still arriving, or a sweep waiting: a missing sweep end is lateness, not a LiDAR gap.
+    if (const uint64_t packets = counters_.lidar_packets.load(std::memory_order_relaxed);
+        packets != lidar_packets_seen_) {
+      lidar_packets_seen_ = packets;
+      lidar_seen_ns_ = now_ns;
+    }
+    lidar_silent_ns_ = pending != nullptr || sweeps_.depth() > 0 ? 0
+                       : lidar_seen_ns_ == 0                     ? INT64_MAX
+                                                                 : now_ns - lidar_seen_ns_;
 
     bool run_sweep = false, late = false;
     if (pending != nullptr) {
@@ -414,6 +453,9 @@ StatusReport Pipeline::makeReport(int64_t /*now_ns*/, double period_s) {
     if (rejected_by_reason_[i] > 0)
       r.rejections.push_back(
           {std::string(rejectReasonToken(static_cast<SweepRejectReason>(i))), rejected_by_reason_[i]});
+  for (size_t i = 1; i < withheld_by_reason_.size(); ++i)
+    if (withheld_by_reason_[i] > 0)
+      r.rejections.push_back({std::string(withheldToken(static_cast<SweepWithheld>(i))), withheld_by_reason_[i]});
   r.late_inputs = c.late_inputs;
   r.poses_published = c.poses_published;
 

@@ -135,7 +135,7 @@ bool Publisher::publishStatus(const StatusReport& r) {
   msg.last_cpu_ns = l.cpu_ns;
   const std::string outcome = l.seq == 0 ? std::string() : outcomeName(l);
   msg.last_outcome = const_cast<char*>(outcome.c_str());
-  constexpr size_t kMaxStages = 12, kMaxRejections = 8;  // the IDL bounds
+  constexpr size_t kMaxStages = 12, kMaxRejections = 12;  // the IDL bounds
   liwo_msg_StageTiming stages[kMaxStages]{};
   const size_t ns = std::min(r.stages.size(), kMaxStages);
   for (size_t i = 0; i < ns; ++i)

@@ -57,6 +57,20 @@ std::string_view rejectReasonToken(SweepRejectReason r) {
   return "unknown";
 }
 
+std::string_view withheldToken(SweepWithheld w) {
+  switch (w) {
+    case SweepWithheld::kNone:
+      return "none";
+    case SweepWithheld::kBehindDeadReckoning:
+      return "behind_dead_reckoning";
+    case SweepWithheld::kPublishFailed:
+      return "publish_failed";
+    case SweepWithheld::kNoOdometry:
+      return "no_odometry";
+  }
+  return "unknown";
+}
+
 std::string outcomeName(const StageStamps& s) {
   switch (s.outcome) {
     case SweepOutcome::kPublished:

@@ -9,6 +9,7 @@
 #include <future>
 #include <liwo/daemon/pipeline.hpp>
 #include <liwo/daemon/threads.hpp>
+#include <map>
 #include <mutex>
 #include <sstream>
 #include <string>
@@ -670,6 +671,165 @@ TEST(DaemonPipeline, RejectedSweepsAreCountedByReasonWithTheirOutcome) {
   ASSERT_EQ(last.rejections.size(), 1u);
   EXPECT_EQ(last.rejections[0].reason, "too_few_points");
   EXPECT_EQ(last.rejections[0].count, 1u);
+}
+
+// Issue #17: every refusal has its reason, decided and counted once, the same in the CSV, the counters and the
+// status's rejections; a failed DDS write is no publication; dead-reckoned odometry is counted apart from sweeps.
+TEST(DaemonPipeline, EveryRefusalIsSaidAndCountedAlikeInCsvCountersAndStatus) {
+  NotifyLog log;
+  Notifier n([&](std::string_view s) { log.add(s); }, 0);
+  Config cfg = lioConfig();
+  const auto csv = std::filesystem::temp_directory_path() / ("liwo_acc_" + std::to_string(::getpid()) + ".csv");
+  cfg.logging.latency_csv = csv;
+  std::promise<void> imu_seen;
+  std::atomic<bool> imu_seen_set{false};
+  PipelineSlots slots;
+  slots.imu = [&](std::stop_token st, SampleInlet<liwo::ImuSample>& in) {
+    in.push(imuAt(10'000'000'000));  // covers every sweep below
+    while (!st.stop_requested()) std::this_thread::sleep_for(1ms);
+  };
+  slots.lidar = [&](std::stop_token st, SweepInlet& in) {
+    imu_seen.get_future().wait();  // the IMU-only call (dead reckoning) comes first
+    for (uint64_t k = 1; k <= 6; ++k) {
+      commitSweep(in, k, static_cast<int64_t>(k) * 100'000'000);
+      std::this_thread::sleep_for(5ms);
+    }
+    while (!st.stop_requested()) std::this_thread::sleep_for(1ms);
+  };
+  slots.estimator = [&](const EstimatorInput& in) {
+    EstimatorOutput out;
+    out.state = EstimatorState::kTracking;
+    if (in.sweep == nullptr) {
+      if (!in.imu.empty() && !imu_seen_set.exchange(true)) {
+        liwo::daemon::OdometryOut o;  // dead-reckoned: no sweep, no CSV row
+        o.t_ns = 50'000'000;
+        out.odometry = o;
+        imu_seen.set_value();
+      }
+      return out;
+    }
+    out.report = liwo::SweepReport{};
+    liwo::daemon::OdometryOut o;
+    o.t_ns = in.sweep->t_end_ns;
+    switch (in.sweep->seq) {
+      case 2:
+        out.withheld = SweepWithheld::kBehindDeadReckoning;
+        break;
+      case 3:  // accepted, nothing to publish, no reason given
+        break;
+      case 5:
+        out.reject_reason = liwo::SweepRejectReason::kSolverFailure;
+        break;
+      default:  // 1, 4 (its write fails), 6
+        out.odometry = o;
+    }
+    return out;
+  };
+  std::atomic<uint64_t> written{0};
+  slots.publish = [&](const OdometryOut& o) {
+    if (o.t_ns == 400'000'000) return false;  // the DDS write of sweep 4 fails
+    written.fetch_add(1);
+    return true;
+  };
+  std::mutex reports_m;
+  std::vector<StatusReport> reports;
+  slots.report = [&](const StatusReport& r) {
+    std::lock_guard lock(reports_m);
+    reports.push_back(r);
+  };
+  Pipeline p(cfg, slots, n, smallOptions());
+  ASSERT_TRUE(p.start());
+  for (int i = 0; i < 1000 && p.counters().sweeps_processed.load() < 6; ++i) std::this_thread::sleep_for(2ms);
+  const size_t before = log.count("STATUS=");
+  ASSERT_TRUE(log.waitFor("STATUS=", before + 2));  // a report made after the last sweep
+  p.stop();
+
+  const std::vector<std::string> outcomes = csvOutcomes(csv);
+  std::filesystem::remove(csv);
+  EXPECT_EQ(outcomes,
+            (std::vector<std::string>{"published", "rejected:behind_dead_reckoning", "rejected:no_odometry",
+                                      "rejected:publish_failed", "rejected:solver_failure", "published"}));
+  const CountersSnapshot c = p.counters().snapshot();
+  EXPECT_EQ(c.sweeps_processed, 6u);
+  EXPECT_EQ(c.sweeps_rejected, 4u);
+  EXPECT_EQ(c.odometry_published, 2u);      // the CSV's published rows
+  EXPECT_EQ(c.gap_odometry_published, 1u);  // the dead-reckoned one
+  EXPECT_EQ(c.odometry_published + c.gap_odometry_published, written.load());
+  EXPECT_EQ(c.publish_errors, 1u);
+  std::lock_guard lock(reports_m);
+  ASSERT_FALSE(reports.empty());
+  const StatusReport& last = reports.back();
+  EXPECT_EQ(last.sweeps_processed, 6u);
+  EXPECT_EQ(last.sweeps_rejected, 4u);
+  std::map<std::string, uint64_t> by_reason;
+  for (const auto& rc : last.rejections) by_reason[rc.reason] += rc.count;
+  EXPECT_EQ(by_reason,
+            (std::map<std::string, uint64_t>{
+                {"behind_dead_reckoning", 1}, {"no_odometry", 1}, {"publish_failed", 1}, {"solver_failure", 1}}));
+}
+
+// Issue #17: IMU-only calls learn whether LiDAR packets still arrive (a missing sweep is then late, not a gap):
+// not known before the first packet, small while packets come, growing once they stop. Margins of 100s of ms.
+TEST(DaemonPipeline, EstimatorIsToldHowLongTheLidarHasBeenSilent) {
+  NotifyLog log;
+  Notifier n([&](std::string_view s) { log.add(s); }, 0);
+  std::atomic<int64_t> packets_from_ns{0}, packets_until_ns{0};
+  std::promise<void> imu_started;
+  PipelineSlots slots;
+  slots.imu = [&](std::stop_token st, SampleInlet<liwo::ImuSample>& in) {
+    int64_t t = 0;
+    imu_started.set_value();
+    while (!st.stop_requested()) {
+      in.push(imuAt(t += 2'000'000));
+      std::this_thread::sleep_for(2ms);
+    }
+  };
+  slots.lidar = [&](std::stop_token st, SweepInlet& in) {
+    imu_started.get_future().wait();
+    std::this_thread::sleep_for(100ms);  // IMU only: no packet yet
+    packets_from_ns.store(monotonicNs());
+    const int64_t until = monotonicNs() + 300'000'000;
+    while (monotonicNs() < until && !st.stop_requested()) {
+      in.packet(true);  // packets, no complete sweep (one long sweep being filled)
+      std::this_thread::sleep_for(1ms);
+    }
+    packets_until_ns.store(monotonicNs());
+    while (!st.stop_requested()) std::this_thread::sleep_for(1ms);
+  };
+  struct Call {
+    int64_t at_ns, lidar_silent_ns;
+  };
+  std::vector<Call> calls;  // estimator thread only; read after stop()
+  calls.reserve(100000);
+  slots.estimator = [&](const EstimatorInput& in) {
+    if (in.sweep == nullptr && !in.imu.empty()) calls.push_back({monotonicNs(), in.lidar_silent_ns});
+    return EstimatorOutput{};
+  };
+  slots.publish = [](const OdometryOut&) { return true; };
+  Pipeline p(lioConfig(), slots, n, smallOptions());
+  ASSERT_TRUE(p.start());
+  for (int i = 0; i < 500 && packets_until_ns.load() == 0; ++i) std::this_thread::sleep_for(5ms);
+  ASSERT_NE(packets_until_ns.load(), 0);
+  std::this_thread::sleep_for(900ms);
+  p.stop();
+  const int64_t from = packets_from_ns.load(), until = packets_until_ns.load();
+  size_t before = 0, during = 0, after = 0;
+  for (const Call& c : calls) {
+    if (c.at_ns < from) {
+      ++before;
+      EXPECT_EQ(c.lidar_silent_ns, INT64_MAX) << "no packet yet";
+    } else if (c.at_ns > from + 100'000'000 && c.at_ns < until) {
+      ++during;
+      EXPECT_LT(c.lidar_silent_ns, 200'000'000) << "packets arriving";
+    } else if (c.at_ns > until + 600'000'000) {
+      ++after;
+      EXPECT_GE(c.lidar_silent_ns, 200'000'000) << "no packet for 600 ms";
+      EXPECT_LE(c.lidar_silent_ns, c.at_ns - until + 100'000'000);
+    }
+  }
+  EXPECT_GT(before, 0u);
+  EXPECT_GT(during, 0u);
+  EXPECT_GT(after, 0u);
 }
 
 }  // namespace

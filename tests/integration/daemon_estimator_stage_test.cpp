@@ -22,6 +22,7 @@ using liwo::daemon::EstimatorOutput;
 using liwo::daemon::EstimatorStage;
 using liwo::daemon::EstimatorState;
 using liwo::daemon::OdometryOut;
+using liwo::daemon::SweepWithheld;
 
 eval::StampedPose stamped(const OdometryOut& o) {
   return {1e-9 * static_cast<double>(o.t_ns), o.p, o.q};
@@ -307,6 +308,70 @@ TEST_F(DaemonEstimatorStageTest, ClockJumpRestartsTheEstimatorAndContinuesTheTra
                   run.max_step_m);
     }
   }
+}
+
+// The estimator behind a live LiDAR (issue #17, a starved host): the sweeps ending in (5.0 s, 5.7 s) are dropped
+// (drop-oldest) and the IMU runs 100 ms ahead of the next sweep taken, as when the LiDAR receiver lags the IMU's.
+struct BehindRun {
+  size_t imu_only_odometry = 0;  // dead-reckoned odometry from IMU-only calls
+  bool late_published = false;   // the first sweep after the drops
+  SweepWithheld late_withheld = SweepWithheld::kNone;
+  SweepRejectReason late_reject = SweepRejectReason::kNone;
+  size_t published_after = 0;  // sweeps published after it
+};
+
+BehindRun runBehind(const fs::path& dir, int64_t lidar_silent_ns) {
+  RecordingReader rec(dir);
+  EstimatorStage stage(stageConfig(rec, Mode::kLio));
+  const auto& imu = rec.imu();
+  const int64_t t0 = imu.front().t_ns;
+  const int64_t drop_from = t0 + 5'000'000'000, drop_to = t0 + 5'700'000'000;
+  BehindRun run;
+  size_t next = 0;
+  bool late_seen = false;
+  Sweep sweep;
+  while (rec.nextSweep(sweep)) {
+    if (sweep.t_end_ns > drop_from && sweep.t_end_ns < drop_to) continue;  // dropped: never reaches the stage
+    const bool late = !late_seen && sweep.t_end_ns >= drop_to;
+    const int64_t imu_until = sweep.t_end_ns + (late ? 100'000'000 : 0);
+    while (next < imu.size() && imu[next].t_ns < imu_until) {
+      const EstimatorOutput out = stage({nullptr, {&imu[next], 1}, {}, lidar_silent_ns});
+      run.imu_only_odometry += out.odometry ? 1 : 0;
+      ++next;
+    }
+    const std::span<const ImuSample> covering =
+        !late && next < imu.size() ? std::span<const ImuSample>(&imu[next++], 1) : std::span<const ImuSample>();
+    const EstimatorOutput out = stage({&sweep, covering, {}, lidar_silent_ns});
+    if (late) {
+      late_seen = true;
+      run.late_published = out.odometry.has_value();
+      run.late_withheld = out.withheld;
+      run.late_reject = out.reject_reason;
+    } else if (late_seen) {
+      run.published_after += out.odometry ? 1 : 0;
+    }
+  }
+  return run;
+}
+
+// Packets still arriving (or a sweep waiting): the sweep is late, not missing. No dead reckoning, and it is
+// published. The same calls with the LiDAR silent dead-reckon past its end, and then it is refused, saying why.
+TEST_F(DaemonEstimatorStageTest, LateSweepWithPacketsArrivingIsPublishedNotDeadReckonedOver) {
+  for (const int64_t live_ns : {int64_t{0}, int64_t{1'000'000}}) {
+    SCOPED_TRACE("lidar_silent_ns " + std::to_string(live_ns));
+    const BehindRun live = runBehind(dir_, live_ns);
+    EXPECT_EQ(live.imu_only_odometry, 0u);
+    EXPECT_TRUE(live.late_published);
+    EXPECT_EQ(live.late_withheld, SweepWithheld::kNone);
+    EXPECT_EQ(live.late_reject, SweepRejectReason::kNone);
+    EXPECT_GT(live.published_after, 25u);
+  }
+  const BehindRun silent = runBehind(dir_, INT64_MAX);
+  EXPECT_GE(silent.imu_only_odometry, 2u) << "0.5 s into a real gap the odometry is dead-reckoned";
+  EXPECT_FALSE(silent.late_published);
+  EXPECT_EQ(silent.late_withheld, SweepWithheld::kBehindDeadReckoning);
+  EXPECT_EQ(silent.late_reject, SweepRejectReason::kNone);
+  EXPECT_GT(silent.published_after, 25u);
 }
 
 // LiDAR silent for 5 s (issue #8) while driving: the stage keeps the IMU-rate pose going (dead reckoning), and the

@@ -35,6 +35,10 @@ class EstimatorStage {
   static constexpr int64_t kGapOdometryAfterNs = 500'000'000;
   static constexpr int64_t kGapOdometryPeriodNs = 100'000'000;
   static constexpr int64_t kGapOdometryMaxNs = 10'000'000'000;
+  // ... and only while the LiDAR is silent, no packet accepted for this long (as the receiver's idle flush), or
+  // its newest sweep was refused. A sweep later than five periods with its packets still arriving (a starved
+  // host) is late, not missing: dead reckoning then would refuse it (it would end before that odometry).
+  static constexpr int64_t kLidarSilentNs = 200'000'000;
   // liwo mode: a sweep whose end is more than this past the newest wheel sample was optimised without wheel
   // terms (the core finds no wheel sample near it): a lio fallback, state degraded and said until wheels return.
   static constexpr int64_t kWheelSilentNs = 200'000'000;
@@ -61,7 +65,7 @@ class EstimatorStage {
   void propagate(const ImuSample& s);
   OdometryOut poseOut() const;
   // The dead-reckoned odometry of a LiDAR gap, when one is due (IMU-only calls).
-  void gapOdometry(EstimatorOutput& out);
+  void gapOdometry(EstimatorOutput& out, int64_t lidar_silent_ns);
   struct ClockTrack {
     bool seen = false;
     int64_t t_ns = 0, host_ns = 0;

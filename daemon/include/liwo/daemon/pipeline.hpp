@@ -4,6 +4,7 @@
 // slots (std::function) filled by whoever owns that code (drivers, core estimator, DDS publisher); the
 // pipeline owns the threads, queues, counters, timing, systemd notifications and the status report.
 #include <array>
+#include <cstdint>
 #include <cstdio>
 #include <functional>
 #include <liwo/core/estimator.hpp>
@@ -15,6 +16,7 @@
 #include <liwo/daemon/notifier.hpp>
 #include <liwo/daemon/queues.hpp>
 #include <liwo/daemon/status.hpp>
+#include <mutex>
 #include <optional>
 #include <span>
 #include <stop_token>
@@ -93,6 +95,10 @@ struct EstimatorInput {
   const Sweep* sweep = nullptr;
   std::span<const ImuSample> imu;
   std::span<const WheelSample> wheel;
+  // Host time since the LiDAR receiver last accepted a packet, as the estimator thread saw it; 0 while a sweep
+  // waits for the estimator; INT64_MAX when not known. A missing sweep end with packets still arriving is a late
+  // sweep (a starved host, a busy estimator), not a LiDAR gap.
+  int64_t lidar_silent_ns = INT64_MAX;
 };
 
 struct EstimatorOutput {
@@ -104,7 +110,8 @@ struct EstimatorOutput {
   // Sweep calls only: the core's report (stage durations, degeneracy) and why the sweep was refused.
   std::optional<SweepReport> report;
   SweepRejectReason reject_reason = SweepRejectReason::kNone;  // kNone = accepted
-  std::string message;                                         // optional note for the status report
+  SweepWithheld withheld = SweepWithheld::kNone;  // accepted, but no odometry: why (the estimator's reasons)
+  std::string message;                            // optional note for the status report
 };
 
 struct PipelineSlots {
@@ -133,6 +140,14 @@ struct PipelineOptions {
   int64_t publisher_stall_ns = 2'000'000'000;
 };
 
+// CPU time of one pipeline thread and its time runnable but waiting for a CPU (the kernel's schedstat): how
+// starved the host left it, to tell a slow host from a slow daemon.
+struct ThreadCpu {
+  std::string name;
+  int64_t run_ns = 0;
+  int64_t wait_ns = 0;
+};
+
 class Pipeline {
  public:
   Pipeline(const Config& cfg, PipelineSlots slots, Notifier& notifier, PipelineOptions opt = {});
@@ -148,6 +163,8 @@ class Pipeline {
   void stop();
 
   const Counters& counters() const { return counters_; }
+  // Each thread's ThreadCpu at its end, after stop(); empty where the kernel keeps no schedstat.
+  std::vector<ThreadCpu> threadCpu() const;
   bool ready() const { return ready_.load(std::memory_order_acquire); }
 
  private:
@@ -169,6 +186,7 @@ class Pipeline {
     bool has_report = false;    // kSweep
     SweepReport report;
     SweepRejectReason reject_reason = SweepRejectReason::kNone;
+    SweepWithheld withheld = SweepWithheld::kNone;         // kSweep
     EstimatorState state = EstimatorState::kInitialising;  // kState
     std::array<char, 240> message{};                       // kState: the estimator's note (truncated), NUL-ended
   };
@@ -177,7 +195,8 @@ class Pipeline {
   void sendState(EstimatorState state, const std::string& message);
   void publisherLoop(std::stop_token st);
   void publishItem(const PublishItem& item);
-  void finishSweep(StageStamps& st, const PublishItem& item);
+  // Accounts one processed sweep: its outcome (refusals with their reason), counters, latency, CSV row.
+  void finishSweep(StageStamps& st, const PublishItem& item, SweepWithheld withheld);
   bool sensorsSeen() const;
   StatusReport makeReport(int64_t now_ns, double period_s);
 
@@ -192,6 +211,8 @@ class Pipeline {
   Inlets inlets_;
   SampleQueue<PublishItem> publish_q_;
   std::vector<std::jthread> threads_;
+  mutable std::mutex thread_cpu_m_;
+  std::vector<ThreadCpu> thread_cpu_;
   std::atomic<bool> ready_{false};
   std::atomic<bool> estimator_done_{false};     // the estimator thread left its loop: nothing more to publish
   std::atomic<int64_t> publisher_alive_ns_{0};  // the publisher thread's last turn (CLOCK_MONOTONIC)
@@ -200,7 +221,10 @@ class Pipeline {
   std::vector<WheelSample> wheel_buf_;
   int64_t newest_imu_ns_ = INT64_MIN;
   int64_t newest_wheel_ns_ = INT64_MIN;
-  PublishItem item_;  // scratch for enqueue (1 KB: kept off the stack of every call)
+  uint64_t lidar_packets_seen_ = 0;      // counters_.lidar_packets when this thread last saw it change
+  int64_t lidar_seen_ns_ = 0;            // ... and when (0: no packet yet)
+  int64_t lidar_silent_ns_ = INT64_MAX;  // for EstimatorInput::lidar_silent_ns
+  PublishItem item_;                     // scratch for enqueue (1 KB: kept off the stack of every call)
   bool state_sent_ = false;
   EstimatorState sent_state_ = EstimatorState::kInitialising;
   std::string sent_message_;
@@ -208,7 +232,8 @@ class Pipeline {
   LatencyWindow latency_;
   // Per-stage durations of the report period, in the order of kStageNames (status.cpp).
   std::array<LatencyWindow, 9> stage_ms_;
-  std::array<uint64_t, 8> rejected_by_reason_{};  // indexed by SweepRejectReason
+  std::array<uint64_t, 8> rejected_by_reason_{};                    // indexed by SweepRejectReason
+  std::array<uint64_t, kSweepWithheldCount> withheld_by_reason_{};  // indexed by SweepWithheld
   double degeneracy_ = 0.0;
   EstimatorState state_ = EstimatorState::kInitialising;
   std::string estimator_message_;

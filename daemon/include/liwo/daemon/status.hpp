@@ -29,6 +29,16 @@ struct SensorReport {
 // could know it was complete, not from its last packet (the silence detection's wait is not processing).
 enum class SweepOutcome { kPublished, kRejected, kLateInputs, kDeadlineMiss, kEndedBySilence };
 
+// Why a sweep the core accepted was not published: the daemon's own refusals, beside the core's
+// SweepRejectReason, each a `rejected:<token>` in the CSV and a reason of the status topic's rejections.
+enum class SweepWithheld : uint8_t {
+  kNone,
+  kBehindDeadReckoning,  // ends before dead-reckoned odometry already published (stamps never go backwards)
+  kPublishFailed,        // the DDS write failed
+  kNoOdometry,           // the estimator gave nothing to publish and no reason
+};
+inline constexpr size_t kSweepWithheldCount = 4;
+
 // CLOCK_MONOTONIC stamps of one sweep along the pipeline (0 = stage not reached); the latency CSV's row.
 struct StageStamps {
   uint64_t seq = 0;
@@ -63,6 +73,7 @@ std::string outcomeName(const StageStamps& s);
 // The core's reject reason as one CSV/status token (snake case, static storage).
 std::string_view rejectReasonToken(
     SweepRejectReason r);  // published | rejected:<reason> | late_inputs | deadline_miss | ended_by_silence
+std::string_view withheldToken(SweepWithheld w);  // behind_dead_reckoning, publish_failed, no_odometry
 
 // Stage durations over one report period (ms): p50 and p99.
 struct StagePercentiles {
@@ -72,7 +83,7 @@ struct StagePercentiles {
 };
 
 struct RejectionCount {
-  std::string reason;  // core's rejectReasonName
+  std::string reason;  // rejectReasonToken or withheldToken
   uint64_t count = 0;  // since start
 };
 
