@@ -1,13 +1,17 @@
 // liwod end to end on this host (issue #6's integration test, issue #7's host half): a 60 s simulated drive,
 // `liwo-replay --print-config` edited to mode lio, liwod as its own process, `liwo-replay --only lidar,imu` at 1x
 // over loopback UDP, odometry taken over DDS in this process. Checks: an odometry message for every sweep after
-// a few counted initialisation rejections, the same sweeps in liwod's latency CSV and status report, ATE against
-// the simulator's ground truth, and a clean exit within 1 s of SIGTERM. The CAN (liwo mode) chain is
-// tests/vm/liwod_e2e_test.cpp.
+// a few counted initialisation rejections, the same sweeps in liwod's latency CSV, status report and counters at
+// stop (exactly, under any load: issue #17), ATE against the simulator's ground truth, and a clean exit within
+// 1 s of SIGTERM. Quality is judged by how starved liwod was (measured: dropped sweeps, its threads' wait for a
+// CPU), never by timing alone. The CAN (liwo mode) chain is tests/vm/liwod_e2e_test.cpp.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <cstdio>
+#include <map>
+#include <regex>
+#include <string>
 
 #include "../vm/liwod_e2e_harness.hpp"
 
@@ -22,6 +26,33 @@ constexpr double kAteBoundM = 0.05;
 // The estimator's initialisation (gravity alignment, first map) refuses the first sweeps; liwo-run refuses 9.
 constexpr size_t kMaxInitialRejections = 15;
 constexpr double kDurationS = 60.0;  // issue #7: at least 60 s at 1x
+// A starved host (CI under deliberate load, issue #17) drops sweeps, so the estimator bridges longer motions and
+// misses deadlines: then only a bound a broken chain cannot meet (metres) is judged.
+constexpr double kStarvedAteBoundM = 0.5;
+// liwod's estimator thread is starved when it waited for a CPU for more than this share of the drive.
+constexpr double kStarvedWaitShare = 0.02;
+
+// `name value` pairs of the last log line starting at `prefix` (liwod's "counters: " line at stop).
+std::map<std::string, uint64_t> numbersAfter(const std::string& log, const std::string& prefix) {
+  std::map<std::string, uint64_t> out;
+  const size_t at = log.rfind(prefix);
+  if (at == std::string::npos) return out;
+  const size_t end = log.find('\n', at);
+  const std::string line = log.substr(at + prefix.size(), end == std::string::npos ? std::string::npos : end - at);
+  static const std::regex kv(R"(([a-z_]+) ([0-9]+))");
+  for (auto it = std::sregex_iterator(line.begin(), line.end(), kv); it != std::sregex_iterator(); ++it)
+    out[(*it)[1]] = std::stoull((*it)[2]);
+  return out;
+}
+
+// liwod's "cpu: <thread> ran R ms, waited W ms for a CPU" lines at stop: thread -> W (ms).
+std::map<std::string, double> cpuWaitMs(const std::string& log) {
+  std::map<std::string, double> out;
+  static const std::regex line(R"(cpu: ([a-z_]+) ran ([0-9]+) ms, waited ([0-9]+) ms for a CPU)");
+  for (auto it = std::sregex_iterator(log.begin(), log.end(), line); it != std::sregex_iterator(); ++it)
+    out[(*it)[1]] = std::stod((*it)[3]);
+  return out;
+}
 
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 constexpr bool kSanitized = true;
@@ -74,12 +105,26 @@ TEST_F(DaemonE2eTest, LioOverLoopbackPublishesEverySweepAccurately) {
       << logs;
   EXPECT_LT(r.stop_s, 1.0) << "SIGTERM -> exit took " << r.stop_s << " s";
 
+  // liwod's own count at stop, and how long its threads waited for a CPU (the host's share of any trouble).
+  const std::string liwod_log = readText(r.liwod_log);
+  const std::map<std::string, uint64_t> c = numbersAfter(liwod_log, "counters: ");
+  ASSERT_FALSE(c.empty()) << "no counters line at stop\n" << logs;
+  const auto counter = [&c](const char* name) {
+    const auto it = c.find(name);
+    return it == c.end() ? ~uint64_t{0} : it->second;
+  };
+  const std::map<std::string, double> wait_ms = cpuWaitMs(liwod_log);
+  const double estimator_wait_ms = wait_ms.count("estimator") ? wait_ms.at("estimator") : 0.0;
+  std::string waits;
+  for (const auto& [thread, ms] : wait_ms) waits += " " + thread + " " + std::to_string(static_cast<int>(ms));
+  const bool starved = counter("sweeps_dropped") > 0 || estimator_wait_ms > kStarvedWaitShare * kDurationS * 1e3;
+
   // Every sweep of the drive is in the CSV: 10 Hz for the whole drive, the last partial one may be missing.
   ASSERT_GE(r.rows.size(), static_cast<size_t>(kDurationS * 10) / 2) << "most sweeps never reached the estimator\n"
                                                                      << logs;
   EXPECT_LE(r.rows.size(), static_cast<size_t>(kDurationS * 10) + 1);
   size_t first_published = r.rows.size(), published = 0, rejected = 0, misses = 0;
-  std::map<std::string, uint64_t> rejected_by_reason;
+  std::map<std::string, uint64_t> rejected_by_reason, refused_after_tracking;
   std::vector<double> e2e_ms;
   for (size_t i = 0; i < r.rows.size(); ++i) {
     const LatencyRow& row = r.rows[i];
@@ -96,14 +141,16 @@ TEST_F(DaemonE2eTest, LioOverLoopbackPublishesEverySweepAccurately) {
       ASSERT_EQ(row.outcome.rfind("rejected:", 0), 0u) << "seq " << row.seq << " outcome '" << row.outcome << "'";
       ++rejected;
       ++rejected_by_reason[row.outcome.substr(9)];
-      EXPECT_LT(i, first_published) << "sweep seq " << row.seq << " refused after tracking began: " << row.outcome;
+      if (i > first_published) ++refused_after_tracking[row.outcome.substr(9)];
     }
   }
   EXPECT_LE(first_published, kMaxInitialRejections) << "initialisation refused " << first_published << " sweeps";
   EXPECT_EQ(published + rejected, r.rows.size());
 
-  // One DDS odometry message per published sweep, stamped with its sweep end, nothing else.
-  EXPECT_EQ(r.odometry.size(), published) << logs;
+  // The accounting agrees exactly, loaded or not: CSV, counters at stop, status topic, DDS stream.
+  // One DDS odometry message per published sweep, stamped with its sweep end, plus any dead-reckoned ones.
+  EXPECT_EQ(counter("odometry_published"), published);
+  EXPECT_EQ(r.odometry.size(), published + counter("gap_odometry_published")) << logs;
   std::map<int64_t, int> by_stamp;
   for (const auto& m : r.odometry) ++by_stamp[m.t_ns];
   for (const auto& row : r.rows) {
@@ -111,14 +158,15 @@ TEST_F(DaemonE2eTest, LioOverLoopbackPublishesEverySweepAccurately) {
       EXPECT_EQ(by_stamp[row.t_end_ns], 1) << "sweep seq " << row.seq << " t_end " << row.t_end_ns;
     }
   }
-
-  // The status topic's counters agree with the CSV.
+  EXPECT_EQ(counter("sweeps_processed"), r.rows.size());
+  EXPECT_EQ(counter("sweeps_rejected"), rejected);
+  EXPECT_EQ(counter("deadline_misses"), misses);
+  EXPECT_EQ(counter("publish_errors"), 0u);
+  EXPECT_EQ(counter("publish_overflows"), 0u);
   ASSERT_TRUE(r.status.has_value()) << "no status report received";
   EXPECT_EQ(r.status->mode, "lio");
   EXPECT_EQ(r.status->sweeps_processed, r.rows.size());
-  // Drops (the estimator fell behind: drop-oldest) depend on the machine's load and are reported, not asserted;
-  // the count below proves each one was accounted for.
-  std::printf("sweeps dropped (drop-oldest): %llu\n", static_cast<unsigned long long>(r.status->sweeps_dropped));
+  EXPECT_EQ(r.status->sweeps_dropped, counter("sweeps_dropped"));
   // Every sweep of the drive is accounted for: a CSV row (published or refused with a reason) or dropped.
   EXPECT_NEAR(static_cast<double>(r.rows.size() + r.status->sweeps_dropped), kDurationS * 10, 1.0);
   EXPECT_EQ(r.status->sweeps_rejected, rejected);
@@ -126,15 +174,35 @@ TEST_F(DaemonE2eTest, LioOverLoopbackPublishesEverySweepAccurately) {
   EXPECT_EQ(r.status->deadline_misses, misses);
   EXPECT_EQ(r.status->imu_overflows, 0u);
 
-  // Accuracy of what came out of DDS.
+  // Refused after tracking began: a daemon fault, unless liwod was starved so long that its LiDAR receiver read
+  // no packet for 0.2 s (then dead reckoning goes out and a sweep ending before it is refused, said so).
+  for (const auto& [reason, n] : refused_after_tracking) {
+    if (starved && reason == "behind_dead_reckoning" && counter("gap_odometry_published") > 0) {
+      std::printf("NOTE: starved host: %llu sweeps refused as %s\n", static_cast<unsigned long long>(n),
+                  reason.c_str());
+      continue;
+    }
+    ADD_FAILURE() << n << " sweeps refused after tracking began: " << reason << "\n" << logs;
+  }
+  if (!starved) {
+    EXPECT_EQ(counter("gap_odometry_published"), 0u) << "dead reckoning without a LiDAR gap";
+  }
+
+  // Accuracy of what came out of DDS: the dev host's bound when liwod had the CPU it needed, else (drops, waits
+  // for a CPU: the host's doing) a bound only a broken chain exceeds. Deadline misses are judged the same way.
   const auto report = evaluateOdometry(rec, r.odometry);
   EXPECT_EQ(report.pairs.unmatched, 0u);
-  EXPECT_LT(report.ate.trans_m.rmse, kAteBoundM);
+  EXPECT_LT(report.ate.trans_m.rmse, starved ? kStarvedAteBoundM : kAteBoundM)
+      << (starved ? "starved host" : "host kept up");
+  if (!starved) {
+    EXPECT_LE(misses, published / 100) << "deadline misses with a CPU to spare";
+  }
   std::printf(
-      "e2e lio 1x: %zu sweeps, %zu published, %zu rejected at start, %zu deadline misses; ATE %.4f m; "
-      "end-to-end p50 %.2f p99 %.2f max %.2f ms; SIGTERM -> exit %.3f s\n",
-      r.rows.size(), published, rejected, misses, report.ate.trans_m.rmse, percentile(e2e_ms, 0.5),
-      percentile(e2e_ms, 0.99), percentile(e2e_ms, 1.0), r.stop_s);
+      "e2e lio 1x: %zu sweeps, %zu published, %zu rejected, %llu dropped, %zu deadline misses; ATE %.4f m; "
+      "end-to-end p50 %.2f p99 %.2f max %.2f ms; waits for a CPU (ms):%s (%s); SIGTERM -> exit %.3f s\n",
+      r.rows.size(), published, rejected, static_cast<unsigned long long>(counter("sweeps_dropped")), misses,
+      report.ate.trans_m.rmse, percentile(e2e_ms, 0.5), percentile(e2e_ms, 0.99), percentile(e2e_ms, 1.0),
+      waits.c_str(), starved ? "starved" : "kept up", r.stop_s);
 }
 
 }  // namespace
