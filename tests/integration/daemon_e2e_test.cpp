@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <map>
 #include <regex>
@@ -29,7 +30,7 @@ constexpr double kDurationS = 60.0;  // issue #7: at least 60 s at 1x
 // A starved host (CI under deliberate load, issue #17) drops sweeps, so the estimator bridges longer motions and
 // misses deadlines: then only a bound a broken chain cannot meet (metres) is judged.
 constexpr double kStarvedAteBoundM = 0.5;
-// liwod's estimator thread is starved when it waited for a CPU for more than this share of the drive.
+// liwod is starved when one of its pipeline threads waited for a CPU for more than this share of the drive.
 constexpr double kStarvedWaitShare = 0.02;
 
 // `name value` pairs of the last log line starting at `prefix` (liwod's "counters: " line at stop).
@@ -114,10 +115,13 @@ TEST_F(DaemonE2eTest, LioOverLoopbackPublishesEverySweepAccurately) {
     return it == c.end() ? ~uint64_t{0} : it->second;
   };
   const std::map<std::string, double> wait_ms = cpuWaitMs(liwod_log);
-  const double estimator_wait_ms = wait_ms.count("estimator") ? wait_ms.at("estimator") : 0.0;
+  double max_wait_ms = 0.0;
   std::string waits;
-  for (const auto& [thread, ms] : wait_ms) waits += " " + thread + " " + std::to_string(static_cast<int>(ms));
-  const bool starved = counter("sweeps_dropped") > 0 || estimator_wait_ms > kStarvedWaitShare * kDurationS * 1e3;
+  for (const auto& [thread, ms] : wait_ms) {
+    max_wait_ms = std::max(max_wait_ms, ms);
+    waits += " " + thread + " " + std::to_string(static_cast<int>(ms));
+  }
+  const bool starved = counter("sweeps_dropped") > 0 || max_wait_ms > kStarvedWaitShare * kDurationS * 1e3;
 
   // Every sweep of the drive is in the CSV: 10 Hz for the whole drive, the last partial one may be missing.
   ASSERT_GE(r.rows.size(), static_cast<size_t>(kDurationS * 10) / 2) << "most sweeps never reached the estimator\n"
@@ -194,7 +198,7 @@ TEST_F(DaemonE2eTest, LioOverLoopbackPublishesEverySweepAccurately) {
   EXPECT_EQ(report.pairs.unmatched, 0u);
   EXPECT_LT(report.ate.trans_m.rmse, starved ? kStarvedAteBoundM : kAteBoundM)
       << (starved ? "starved host" : "host kept up");
-  if (!starved) {
+  if (!starved && !kSanitized) {  // a sanitizer's liwod is slow by construction
     EXPECT_LE(misses, published / 100) << "deadline misses with a CPU to spare";
   }
   std::printf(
