@@ -185,6 +185,7 @@ int main(int argc, char** argv) {
       c.publish_errors, c.poses_published, c.odometry_published, c.gap_odometry_published, c.publish_overflows);
   // How long each thread was runnable without a CPU: drops and misses on a starved host are the host's.
   for (const ThreadCpu& t : pipeline.threadCpu())
-    spdlog::info("cpu: {} ran {} ms, waited {} ms for a CPU", t.name, t.run_ns / 1'000'000, t.wait_ns / 1'000'000);
+    spdlog::info("cpu: {} ran {} ms, waited {} ms for a CPU ({} times scheduled)", t.name, t.run_ns / 1'000'000,
+                 t.wait_ns / 1'000'000, t.slices);
   return 0;
 }

@@ -81,10 +81,11 @@ bool Pipeline::start() {
       body(st);
       ThreadCpu cpu{name};
       if (std::FILE* f = std::fopen("/proc/thread-self/schedstat", "r")) {
-        long long run = 0, wait = 0;
-        if (std::fscanf(f, "%lld %lld", &run, &wait) == 2) {
+        long long run = 0, wait = 0, slices = 0;
+        if (std::fscanf(f, "%lld %lld %lld", &run, &wait, &slices) == 3) {
           cpu.run_ns = run;
           cpu.wait_ns = wait;
+          cpu.slices = slices;
           std::lock_guard lock(thread_cpu_m_);
           thread_cpu_.push_back(cpu);
         }

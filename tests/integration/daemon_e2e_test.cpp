@@ -30,8 +30,9 @@ constexpr double kDurationS = 60.0;  // issue #7: at least 60 s at 1x
 // A starved host (CI under deliberate load, issue #17) drops sweeps, so the estimator bridges longer motions and
 // misses deadlines: then only a bound a broken chain cannot meet (metres) is judged.
 constexpr double kStarvedAteBoundM = 0.5;
-// liwod is starved when one of its pipeline threads waited for a CPU for more than this share of the drive.
-constexpr double kStarvedWaitShare = 0.02;
+// liwod is starved when one of its pipeline threads waited for a CPU for more than this share of the drive (the
+// estimator wakes every millisecond: tens of microseconds per wake-up would add up to about 1 %, estimated).
+constexpr double kStarvedWaitShare = 0.05;
 
 // `name value` pairs of the last log line starting at `prefix` (liwod's "counters: " line at stop).
 std::map<std::string, uint64_t> numbersAfter(const std::string& log, const std::string& prefix) {
@@ -46,12 +47,16 @@ std::map<std::string, uint64_t> numbersAfter(const std::string& log, const std::
   return out;
 }
 
-// liwod's "cpu: <thread> ran R ms, waited W ms for a CPU" lines at stop: thread -> W (ms).
-std::map<std::string, double> cpuWaitMs(const std::string& log) {
-  std::map<std::string, double> out;
-  static const std::regex line(R"(cpu: ([a-z_]+) ran ([0-9]+) ms, waited ([0-9]+) ms for a CPU)");
+// liwod's "cpu: <thread> ran R ms, waited W ms for a CPU (N times scheduled)" lines at stop: thread -> {W, N}.
+struct CpuWait {
+  double wait_ms = 0.0;
+  uint64_t scheduled = 0;
+};
+std::map<std::string, CpuWait> cpuWaits(const std::string& log) {
+  std::map<std::string, CpuWait> out;
+  static const std::regex line(R"(cpu: ([a-z_]+) ran ([0-9]+) ms, waited ([0-9]+) ms for a CPU \(([0-9]+) times)");
   for (auto it = std::sregex_iterator(log.begin(), log.end(), line); it != std::sregex_iterator(); ++it)
-    out[(*it)[1]] = std::stod((*it)[3]);
+    out[(*it)[1]] = {std::stod((*it)[3]), std::stoull((*it)[4])};
   return out;
 }
 
@@ -114,12 +119,11 @@ TEST_F(DaemonE2eTest, LioOverLoopbackPublishesEverySweepAccurately) {
     const auto it = c.find(name);
     return it == c.end() ? ~uint64_t{0} : it->second;
   };
-  const std::map<std::string, double> wait_ms = cpuWaitMs(liwod_log);
   double max_wait_ms = 0.0;
   std::string waits;
-  for (const auto& [thread, ms] : wait_ms) {
-    max_wait_ms = std::max(max_wait_ms, ms);
-    waits += " " + thread + " " + std::to_string(static_cast<int>(ms));
+  for (const auto& [thread, w] : cpuWaits(liwod_log)) {
+    max_wait_ms = std::max(max_wait_ms, w.wait_ms);
+    waits += " " + thread + " " + std::to_string(static_cast<int>(w.wait_ms)) + "/" + std::to_string(w.scheduled);
   }
   const bool starved = counter("sweeps_dropped") > 0 || max_wait_ms > kStarvedWaitShare * kDurationS * 1e3;
 
@@ -203,7 +207,8 @@ TEST_F(DaemonE2eTest, LioOverLoopbackPublishesEverySweepAccurately) {
   }
   std::printf(
       "e2e lio 1x: %zu sweeps, %zu published, %zu rejected, %llu dropped, %zu deadline misses; ATE %.4f m; "
-      "end-to-end p50 %.2f p99 %.2f max %.2f ms; waits for a CPU (ms):%s (%s); SIGTERM -> exit %.3f s\n",
+      "end-to-end p50 %.2f p99 %.2f max %.2f ms; waits for a CPU (ms/times scheduled):%s (%s); SIGTERM -> exit "
+      "%.3f s\n",
       r.rows.size(), published, rejected, static_cast<unsigned long long>(counter("sweeps_dropped")), misses,
       report.ate.trans_m.rmse, percentile(e2e_ms, 0.5), percentile(e2e_ms, 0.99), percentile(e2e_ms, 1.0),
       waits.c_str(), starved ? "starved" : "kept up", r.stop_s);

@@ -146,6 +146,7 @@ struct ThreadCpu {
   std::string name;
   int64_t run_ns = 0;
   int64_t wait_ns = 0;
+  int64_t slices = 0;  // times it got a CPU
 };
 
 class Pipeline {
