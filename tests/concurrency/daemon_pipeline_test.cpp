@@ -683,6 +683,7 @@ TEST(DaemonPipeline, EveryRefusalIsSaidAndCountedAlikeInCsvCountersAndStatus) {
   cfg.logging.latency_csv = csv;
   std::promise<void> imu_seen;
   std::atomic<bool> imu_seen_set{false};
+  std::atomic<uint64_t> sweeps_taken{0};
   PipelineSlots slots;
   slots.imu = [&](std::stop_token st, SampleInlet<liwo::ImuSample>& in) {
     in.push(imuAt(10'000'000'000));  // covers every sweep below
@@ -690,9 +691,10 @@ TEST(DaemonPipeline, EveryRefusalIsSaidAndCountedAlikeInCsvCountersAndStatus) {
   };
   slots.lidar = [&](std::stop_token st, SweepInlet& in) {
     imu_seen.get_future().wait();  // the IMU-only call (dead reckoning) comes first
-    for (uint64_t k = 1; k <= 6; ++k) {
+    for (uint64_t k = 1; k <= 6 && !st.stop_requested(); ++k) {
+      // One sweep at a time: none is dropped (drop-oldest), however slow the estimator thread.
+      while (sweeps_taken.load() + 1 < k && !st.stop_requested()) std::this_thread::sleep_for(1ms);
       commitSweep(in, k, static_cast<int64_t>(k) * 100'000'000);
-      std::this_thread::sleep_for(5ms);
     }
     while (!st.stop_requested()) std::this_thread::sleep_for(1ms);
   };
@@ -708,6 +710,7 @@ TEST(DaemonPipeline, EveryRefusalIsSaidAndCountedAlikeInCsvCountersAndStatus) {
       }
       return out;
     }
+    sweeps_taken.fetch_add(1);
     out.report = liwo::SweepReport{};
     liwo::daemon::OdometryOut o;
     o.t_ns = in.sweep->t_end_ns;
@@ -739,7 +742,7 @@ TEST(DaemonPipeline, EveryRefusalIsSaidAndCountedAlikeInCsvCountersAndStatus) {
   };
   Pipeline p(cfg, slots, n, smallOptions());
   ASSERT_TRUE(p.start());
-  for (int i = 0; i < 1000 && p.counters().sweeps_processed.load() < 6; ++i) std::this_thread::sleep_for(2ms);
+  for (int i = 0; i < 5000 && p.counters().sweeps_processed.load() < 6; ++i) std::this_thread::sleep_for(2ms);
   const size_t before = log.count("STATUS=");
   ASSERT_TRUE(log.waitFor("STATUS=", before + 2));  // a report made after the last sweep
   p.stop();
