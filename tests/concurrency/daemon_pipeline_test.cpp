@@ -673,6 +673,19 @@ TEST(DaemonPipeline, RejectedSweepsAreCountedByReasonWithTheirOutcome) {
   EXPECT_EQ(last.rejections[0].count, 1u);
 }
 
+// Issue #17: a sweep that finds no free buffer is received and dropped, so received = processed + dropped.
+TEST(DaemonPipeline, SweepWithoutABufferIsCountedReceivedAndDropped) {
+  Counters counters;
+  SweepChannel channel(1, 1, 16, counters.sweeps_dropped);  // 1 waiting + 1 filling + 1 processing
+  SweepInlet inlet(channel, counters);
+  std::vector<SweepSlot*> held;
+  for (int i = 0; i < 3; ++i) held.push_back(inlet.acquire());
+  for (SweepSlot* s : held) ASSERT_NE(s, nullptr);
+  EXPECT_EQ(inlet.acquire(), nullptr);
+  EXPECT_EQ(counters.sweeps_received.load(), 1u);
+  EXPECT_EQ(counters.sweeps_dropped.load(), 1u);
+}
+
 // Issue #17: every refusal has its reason, decided and counted once, the same in the CSV, the counters and the
 // status's rejections; a failed DDS write is no publication; dead-reckoned odometry is counted apart from sweeps.
 TEST(DaemonPipeline, EveryRefusalIsSaidAndCountedAlikeInCsvCountersAndStatus) {

@@ -167,6 +167,8 @@ TEST_F(DaemonE2eTest, LioOverLoopbackPublishesEverySweepAccurately) {
     }
   }
   EXPECT_EQ(counter("sweeps_processed"), r.rows.size());
+  // Every sweep liwod assembled is a row or a drop (the replay ended seconds before the stop: none in flight).
+  EXPECT_EQ(counter("sweeps_received"), counter("sweeps_processed") + counter("sweeps_dropped"));
   EXPECT_EQ(counter("sweeps_rejected"), rejected);
   EXPECT_EQ(counter("deadline_misses"), misses);
   EXPECT_EQ(counter("publish_errors"), 0u);

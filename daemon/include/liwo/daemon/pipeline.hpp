@@ -34,10 +34,13 @@ inline constexpr std::array<std::string_view, 9> kStageNames = {
 class SweepInlet {
  public:
   SweepInlet(SweepChannel& channel, Counters& counters) : channel_(channel), counters_(counters) {}
-  // nullptr: no buffer free, skip this sweep (counted). A recycled buffer's flags are reset.
+  // nullptr: no buffer free, skip this sweep (counted received and dropped). A recycled buffer's flags are reset.
   SweepSlot* acquire() {
     SweepSlot* s = channel_.acquire();
-    if (s != nullptr) s->ended_by_silence = false;
+    if (s != nullptr)
+      s->ended_by_silence = false;
+    else
+      Counters::bump(counters_.sweeps_received);  // so that received = processed + dropped, exactly
     return s;
   }
   void commit(SweepSlot* slot);  // stamps received_ns if unset
