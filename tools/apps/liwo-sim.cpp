@@ -41,7 +41,7 @@ int main(int argc, char** argv) {
   std::string scene, out, dbc, topview;
   uint64_t seed = 1;
   double duration = 60.0, topview_t = 10.0;
-  bool no_noise = false, no_lidar = false, list = false;
+  bool no_noise = false, no_lidar = false, list = false, hard = false;
   std::string print_scene;
   app.add_option("--scene", scene, "built-in scene name or path to a scene YAML");
   app.add_option("--seed", seed, "random seed (same seed, same bytes)");
@@ -50,6 +50,9 @@ int main(int argc, char** argv) {
   app.add_option("--dbc", dbc, "wheel DBC file (default: liwo_wheel.dbc from the config folder)");
   app.add_flag("--no-noise", no_noise, "exact IMU, no LiDAR noise or dropouts");
   app.add_flag("--no-lidar", no_lidar, "IMU and wheels only");
+  app.add_flag("--hard", hard,
+               "the hard world: the default realism block (rough ground, curbs, movers, calibration errors, "
+               "IMU clock offset and vibration, ...; docs/simulator.md), under the scene's own realism keys");
   app.add_option("--topview", topview, "debug: write a top view PGM of one sweep");
   app.add_option("--topview-time", topview_t, "start time of that sweep (s)");
   app.add_flag("--list-scenes", list, "print the built-in scene names");
@@ -68,7 +71,7 @@ int main(int argc, char** argv) {
       std::cerr << "liwo-sim: --scene and --out are required\n" << app.help();
       return 2;
     }
-    const liwo::sim::SimConfig cfg = liwo::sim::loadScene(scene);
+    const liwo::sim::SimConfig cfg = liwo::sim::loadScene(scene, hard);
     liwo::sim::SimOptions opt;
     opt.seed = seed;
     opt.duration_s = duration;
@@ -76,8 +79,8 @@ int main(int argc, char** argv) {
     opt.dbc_path = findDbc(dbc, argv[0]);
     opt.noise = !no_noise;
     opt.lidar = !no_lidar;
-    opt.generator = fmt::format("liwo-sim scene={} seed={} duration={}{}", cfg.name, seed, duration,
-                                no_noise ? " no-noise" : "");
+    opt.generator = fmt::format("liwo-sim scene={} seed={} duration={}{}{}", cfg.name, seed, duration,
+                                no_noise ? " no-noise" : "", cfg.realism.enabled ? " hard" : "");
     std::vector<Eigen::Vector3f> points;
     if (!topview.empty()) {
       opt.topview_t_s = topview_t;
@@ -92,9 +95,10 @@ int main(int argc, char** argv) {
     }
     fmt::print(
         "liwo-sim: {} {:.1f} s -> {}: {} lidar packets, {} position packets, {} imu, {} wheel frames, "
-        "{} gt poses; max horizontal acc {:.2f} m/s^2; {:.2f} s wall ({:.3f} s per simulated s)\n",
+        "{} gt poses; max horizontal acc {:.2f} m/s^2; {} primitives, {} movers; {:.2f} s wall ({:.3f} s per "
+        "simulated s)\n",
         cfg.name, duration, out, s.lidar_packets, s.position_packets, s.imu_datagrams, s.wheel_frames, s.gt_poses,
-        s.max_horizontal_acc_mps2, s.wall_s, s.wall_s / duration);
+        s.max_horizontal_acc_mps2, s.primitives, s.movers, s.wall_s, s.wall_s / duration);
   } catch (const std::exception& e) {
     std::cerr << "liwo-sim: " << e.what() << "\n";
     return 1;

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <numbers>
@@ -141,9 +142,77 @@ void addObject(const Node& o, SimConfig& c, const Eigen::Vector2d* at_override) 
   }
 }
 
+Range range(const Node& n, const std::string& key, const Range& fallback) {
+  if (!n.has(key)) return fallback;
+  const Node v = n.at(key);
+  Range r;
+  if (v.node.IsSequence()) {
+    const Eigen::VectorXd x = v.vec(2);
+    r = {x[0], x[1]};
+  } else {
+    r.lo = r.hi = v.num();
+  }
+  if (!(r.lo >= 0.0 && r.hi >= r.lo)) v.fail("must be a number >= 0 or a range [lo, hi] with 0 <= lo <= hi");
+  return r;
+}
+
+void parseRealism(const Node& n, RealismConfig& r) {
+  static const char* const kKeys[] = {
+      "preset", "ground_roughness_m", "ground_waves", "ground_wavelength_m", "ride_cutoff_wavelength_m",
+      "curb_height_m", "curb_offset_m", "facade_relief_m", "foliage_scatter", "foliage_free_path_m",
+      "bushes_per_100m", "cars_alongside", "cars_oncoming", "pedestrians", "lane_offset_m", "alongside_hold_s",
+      "range_noise_m", "dropout_prob", "outlier_prob", "lidar_rotation_error_deg", "lidar_translation_error_m",
+      "imu_mount_rotation_error_deg", "imu_mount_translation_error_m", "track_width_error", "wheel_radius_error",
+      "imu_clock_offset_ms", "acc_vibration_rms_mps2", "gyro_vibration_rms_radps", "vibration_band_hz",
+      "vibration_ref_speed_mps"};
+  if (!n.node.IsMap()) n.fail("must be a map (e.g. {preset: hard})");
+  for (const auto& kv : n.node) {
+    const std::string key = kv.first.as<std::string>();
+    if (std::find_if(std::begin(kKeys), std::end(kKeys), [&](const char* k) { return key == k; }) == std::end(kKeys))
+      n.at(key).fail("unknown realism key (docs/simulator.md, \"The hard world\")");
+  }
+  if (n.has("preset")) {
+    if (n.at("preset").str() != "hard") n.at("preset").fail("the only preset is 'hard'");
+    r = hardRealism();
+  }
+  r.enabled = true;
+  r.ground_roughness_m = n.nonNegative("ground_roughness_m", r.ground_roughness_m);
+  r.ground_waves = static_cast<int>(n.nonNegative("ground_waves", r.ground_waves));
+  r.ground_wavelength_m = range(n, "ground_wavelength_m", r.ground_wavelength_m);
+  if (r.ground_wavelength_m.lo <= 0.0) n.at("ground_wavelength_m").fail("wavelengths must be > 0");
+  r.ride_cutoff_wavelength_m = n.positive("ride_cutoff_wavelength_m", r.ride_cutoff_wavelength_m);
+  r.curb_height_m = n.nonNegative("curb_height_m", r.curb_height_m);
+  r.curb_offset_m = n.positive("curb_offset_m", r.curb_offset_m);
+  r.facade_relief_m = n.nonNegative("facade_relief_m", r.facade_relief_m);
+  r.foliage_scatter = n.flag("foliage_scatter", r.foliage_scatter);
+  r.foliage_free_path_m = n.positive("foliage_free_path_m", r.foliage_free_path_m);
+  r.bushes_per_100m = n.nonNegative("bushes_per_100m", r.bushes_per_100m);
+  r.cars_alongside = static_cast<int>(n.nonNegative("cars_alongside", r.cars_alongside));
+  r.cars_oncoming = static_cast<int>(n.nonNegative("cars_oncoming", r.cars_oncoming));
+  r.pedestrians = static_cast<int>(n.nonNegative("pedestrians", r.pedestrians));
+  r.lane_offset_m = n.positive("lane_offset_m", r.lane_offset_m);
+  if (r.lane_offset_m < 2.6) n.at("lane_offset_m").fail("must be >= 2.6 (two cars side by side)");
+  r.alongside_hold_s = range(n, "alongside_hold_s", r.alongside_hold_s);
+  r.range_noise_m = n.num("range_noise_m", r.range_noise_m);
+  r.dropout_prob = n.num("dropout_prob", r.dropout_prob);
+  r.outlier_prob = n.nonNegative("outlier_prob", r.outlier_prob);
+  if (r.dropout_prob > 1.0 || r.outlier_prob > 1.0) n.fail("probabilities must be <= 1");
+  r.lidar_rotation_error_deg = range(n, "lidar_rotation_error_deg", r.lidar_rotation_error_deg);
+  r.lidar_translation_error_m = range(n, "lidar_translation_error_m", r.lidar_translation_error_m);
+  r.imu_mount_rotation_error_deg = range(n, "imu_mount_rotation_error_deg", r.imu_mount_rotation_error_deg);
+  r.imu_mount_translation_error_m = range(n, "imu_mount_translation_error_m", r.imu_mount_translation_error_m);
+  r.track_width_error = n.nonNegative("track_width_error", r.track_width_error);
+  r.wheel_radius_error = range(n, "wheel_radius_error", r.wheel_radius_error);
+  r.imu_clock_offset_ms = range(n, "imu_clock_offset_ms", r.imu_clock_offset_ms);
+  r.acc_vibration_rms_mps2 = n.nonNegative("acc_vibration_rms_mps2", r.acc_vibration_rms_mps2);
+  r.gyro_vibration_rms_radps = n.nonNegative("gyro_vibration_rms_radps", r.gyro_vibration_rms_radps);
+  r.vibration_band_hz = range(n, "vibration_band_hz", r.vibration_band_hz);
+  r.vibration_ref_speed_mps = n.positive("vibration_ref_speed_mps", r.vibration_ref_speed_mps);
+}
+
 }  // namespace
 
-SimConfig parseScene(const std::string& yaml_text, const std::string& source) {
+SimConfig parseScene(const std::string& yaml_text, const std::string& source, bool hard) {
   YAML::Node root;
   try {
     root = YAML::Load(yaml_text);
@@ -269,12 +338,14 @@ SimConfig parseScene(const std::string& yaml_text, const std::string& source) {
       c.wheel.slips.push_back(e);
     }
   }
+  if (hard) c.realism = hardRealism();
+  if (top.has("realism")) parseRealism(top.at("realism"), c.realism);
   return c;
 }
 
-SimConfig loadScene(const std::string& name_or_path) {
+SimConfig loadScene(const std::string& name_or_path, bool hard) {
   for (const auto& n : builtinSceneNames())
-    if (n == name_or_path) return parseScene(builtinSceneYaml(n), "scene " + n);
+    if (n == name_or_path) return parseScene(builtinSceneYaml(n), "scene " + n, hard);
   std::ifstream f(name_or_path);
   if (!f) {
     std::string names;
@@ -284,7 +355,7 @@ SimConfig loadScene(const std::string& name_or_path) {
   }
   std::stringstream ss;
   ss << f.rdbuf();
-  return parseScene(ss.str(), name_or_path);
+  return parseScene(ss.str(), name_or_path, hard);
 }
 
 }  // namespace liwo::sim

@@ -16,6 +16,7 @@ LidarSimulator::LidarSimulator(const LidarSimConfig& cfg, Scene& scene, const Tr
       scene_(scene),
       traj_(traj),
       rng_(seed, /*stream=*/2),
+      rng_hard_(seed, /*stream=*/5),
       lasers_(velodyne::lasersPerSequence(cfg.model)),
       firings_per_packet_(velodyne::firingsPerPacket(cfg.model, cfg.mode)),
       packet_ns_(velodyne::packetDurationNs(cfg.model, cfg.mode)),
@@ -45,9 +46,47 @@ LidarSimulator::Return LidarSimulator::toReturn(const Hit& h, const Eigen::Vecto
   return r;
 }
 
+std::optional<Hit> LidarSimulator::castScattering(const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                                                  double t_max) {
+  // A crown is a cloud of leaves: the beam stops at an exponential depth inside it, or passes through.
+  double t0 = 0.0;
+  for (int k = 0; k < 8; ++k) {
+    auto h = scene_.cast(o + t0 * d, d, 0.0, t_max - t0);
+    if (!h) return std::nullopt;
+    h->range_m += t0;
+    if (!h->foliage) return h;
+    const double depth = -cfg_.foliage_free_path_m * std::log(1.0 - rng_hard_.uniform());
+    if (depth < h->chord_m) {
+      // Stopped inside unless something solid (a trunk) comes first.
+      const auto inner = scene_.cast(o + (h->range_m + 1e-3) * d, d, 0.0, depth);
+      if (inner && !inner->foliage) {
+        Hit s = *inner;
+        s.range_m += h->range_m + 1e-3;
+        return s;
+      }
+      h->range_m += depth;
+      h->foliage = false;  // no second pass for the stopped part
+      return h;
+    }
+    t0 = h->range_m + h->chord_m + 1e-3;  // through the crown
+  }
+  return std::nullopt;
+}
+
 void LidarSimulator::fire(const Eigen::Vector3d& o, const Eigen::Vector3d& d, Return& strongest, Return& last) {
   strongest = last = Return{};
-  const auto h = scene_.cast(o, d, 0.0, cfg_.max_range_m + 1.0);
+  const double t_max = cfg_.max_range_m + 1.0;
+  const auto h = cfg_.foliage_free_path_m > 0.0 ? castScattering(o, d, t_max) : scene_.cast(o, d, 0.0, t_max);
+  if (cfg_.outlier_prob > 0.0 && rng_hard_.uniform() < cfg_.outlier_prob) {
+    // A spurious return (dust, rain, multipath) anywhere in front of the surface.
+    const double far = std::min(h ? h->range_m : cfg_.max_range_m, 40.0);
+    const double r = cfg_.min_range_m + (far - cfg_.min_range_m) * rng_hard_.uniform();
+    if (r > cfg_.min_range_m) {
+      strongest.range_m = last.range_m = static_cast<float>(r);
+      strongest.intensity = last.intensity = static_cast<uint8_t>(1 + rng_hard_.next() % 30);
+      return;
+    }
+  }
   if (!h) return;
   strongest = last = toReturn(*h, d, true);
   if (!h->foliage || cfg_.mode == velodyne::ReturnMode::Strongest || strongest.range_m <= 0.f) return;
@@ -89,6 +128,7 @@ const LidarPacket& LidarSimulator::nextPacket() {
       const Eigen::Vector3d d = R_imu * (cfg_.T_imu_lidar.rotation() *
                                          laserDirection(l, az_seq + deg_per_ns_ * static_cast<double>(dt)));
       Return s, la;
+      scene_.setTime(static_cast<double>(t_packet + velodyne::firingOffsetNs(cfg_.model, j, l)) * 1e-9);
       fire(o, d, s, la);
       if (debug_points_ && s.range_m > 0.f) debug_points_->push_back((o + s.range_m * d).cast<float>());
       const Return& single = cfg_.mode == velodyne::ReturnMode::Last ? la : s;

@@ -60,6 +60,44 @@ std::string rmcSentence(int64_t t_ns, const Eigen::Vector3d& p, double speed_mps
   return fmt::format("${}*{:02X}\r\n", body, cs);
 }
 
+void writeTransform(std::ofstream& f, const char* name, const Eigen::Isometry3d& T) {
+  const Eigen::Quaterniond q(T.linear());
+  f << fmt::format("  {}: {{translation: [{:.6f}, {:.6f}, {:.6f}], rotation_xyzw: [{:.9f}, {:.9f}, {:.9f}, {:.9f}]}}\n",
+                   name, T.translation().x(), T.translation().y(), T.translation().z(), q.x(), q.y(), q.z(), q.w());
+}
+
+// The true calibration beside what the manifest tells, so that a user can see the errors.
+void writeSimTruth(const std::filesystem::path& path, const SimConfig& w, const RealismDraw& d) {
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  const double rl = 0.5 * w.wheel.diameter_m * (1.0 + w.wheel.radius_error_left);
+  const double rr = 0.5 * w.wheel.diameter_m * (1.0 + w.wheel.radius_error_right);
+  f << "# liwo-sim: the true calibration of this recording and what manifest.yaml tells the estimator\n";
+  f << "hard_world: " << (w.realism.enabled ? "true" : "false") << "\n";
+  f << "true:\n";
+  writeTransform(f, "T_imu_lidar", w.lidar.T_imu_lidar);
+  writeTransform(f, "T_imu_wheel", w.wheel.T_imu_wheel);
+  f << fmt::format("  track_width_m: {:.6f}\n  diameter_left_m: {:.6f}\n  diameter_right_m: {:.6f}\n", w.wheel.track_width_m,
+                   2.0 * rl, 2.0 * rr);
+  f << fmt::format("  imu_clock_offset_ns: {}  # IMU stamps = true time + this\n", d.imu_clock_offset_ns);
+  f << "written:\n";
+  writeTransform(f, "T_imu_lidar", d.T_imu_lidar_written);
+  writeTransform(f, "T_imu_wheel", d.T_imu_wheel_written);
+  f << fmt::format("  track_width_m: {:.6f}\n  diameter_left_m: {:.6f}\n  diameter_right_m: {:.6f}\n",
+                   d.track_width_written_m, w.wheel.diameter_m, w.wheel.diameter_m);
+  f << "  imu_clock_offset_ns: 0\n";
+  f << "errors:\n";
+  f << fmt::format("  lidar_rotation_deg: {:.4f}\n  lidar_translation_m: {:.4f}\n", d.lidar_rotation_error_deg,
+                   d.lidar_translation_error_m);
+  f << fmt::format("  imu_mount_rotation_deg: {:.4f}\n  imu_mount_translation_m: {:.4f}\n",
+                   d.imu_mount_rotation_error_deg, d.imu_mount_translation_error_m);
+  f << fmt::format("  track_width: {:.5f}\n  radius_left: {:.5f}\n  radius_right: {:.5f}\n",
+                   d.track_width_written_m / w.wheel.track_width_m - 1.0, w.wheel.radius_error_left,
+                   w.wheel.radius_error_right);
+  f << fmt::format("  imu_clock_offset_ms: {:.3f}\n", d.imu_clock_offset_ns * 1e-6);
+  f << fmt::format("movers: {}\n", d.movers.size());
+  if (!f) throw std::runtime_error("cannot write " + path.string());
+}
+
 }  // namespace
 
 WheelDbcNames findWheelSignals(const std::filesystem::path& dbc_path) {
@@ -112,20 +150,29 @@ SimStats runSimulation(const SimConfig& cfg, const SimOptions& opt) {
   if (std::filesystem::absolute(opt.dbc_path) != std::filesystem::absolute(dbc_copy))
     std::filesystem::copy_file(opt.dbc_path, dbc_copy, std::filesystem::copy_options::overwrite_existing);
 
-  Scene scene(cfg.geometry);
-  const Trajectory traj(cfg.trajectory, cfg.geometry.ground, opt.duration_s);
+  // The hard world (if any): draws per seed, the vehicle riding on the rough ground, objects along the road.
+  SimConfig world = cfg;
+  RealismDraw draw = drawRealism(world, opt.seed);
+  const Trajectory traj(world.trajectory,
+                        world.realism.enabled ? rideGround(world.geometry.ground, world.realism) : world.geometry.ground,
+                        opt.duration_s);
+  placeRealismObjects(world, traj, opt.seed, draw);
+  Scene scene(world.geometry);
+  scene.setMovers(draw.movers);
   stats.max_horizontal_acc_mps2 = traj.maxHorizontalAcc();
+  stats.movers = draw.movers.size();
+  stats.primitives = scene.primitiveCount();
 
-  ImuSimConfig imu_cfg = cfg.imu;
+  ImuSimConfig imu_cfg = world.imu;
   imu_cfg.noise = opt.noise;
   if (opt.noise) {  // initial biases drawn per seed; exact runs have none
     Rng bias_rng(opt.seed, /*stream=*/3);
-    for (int i = 0; i < 3; ++i) imu_cfg.gyro_bias0[i] += cfg.imu_gyro_bias_sigma * bias_rng.gaussian();
-    for (int i = 0; i < 3; ++i) imu_cfg.acc_bias0[i] += cfg.imu_acc_bias_sigma * bias_rng.gaussian();
+    for (int i = 0; i < 3; ++i) imu_cfg.gyro_bias0[i] += world.imu_gyro_bias_sigma * bias_rng.gaussian();
+    for (int i = 0; i < 3; ++i) imu_cfg.acc_bias0[i] += world.imu_acc_bias_sigma * bias_rng.gaussian();
   }
-  ImuSimulator imu(imu_cfg, cfg.gravity_mps2, opt.seed);
-  WheelSimulator wheels(cfg.wheel);
-  LidarSimConfig lidar_cfg = cfg.lidar;
+  ImuSimulator imu(imu_cfg, world.gravity_mps2, opt.seed);
+  WheelSimulator wheels(world.wheel);
+  LidarSimConfig lidar_cfg = world.lidar;
   if (!opt.noise) {
     lidar_cfg.range_noise_m = 0.0;
     lidar_cfg.dropout_prob = 0.0;
@@ -143,8 +190,8 @@ SimStats runSimulation(const SimConfig& cfg, const SimOptions& opt) {
   gt << "# t_s x y z qx qy qz qw  (liwo-sim ground truth: IMU/body frame in the world frame, x fwd y left z up)\n";
 
   const auto dur_ns = static_cast<int64_t>(std::llround(opt.duration_s * 1e9));
-  const auto imu_period = static_cast<int64_t>(std::llround(1e9 / cfg.imu.rate_hz));
-  const auto wheel_period = static_cast<int64_t>(std::llround(1e9 / cfg.wheel.rate_hz));
+  const auto imu_period = static_cast<int64_t>(std::llround(1e9 / world.imu.rate_hz));
+  const auto wheel_period = static_cast<int64_t>(std::llround(1e9 / world.wheel.rate_hz));
   const auto gt_period = static_cast<int64_t>(std::llround(1e9 / opt.gt_rate_hz));
   const auto pos_period = static_cast<int64_t>(std::llround(1e9 / opt.position_packet_rate_hz));
   const auto step_ns = static_cast<int64_t>(std::llround(kWheelStepS * 1e9));
@@ -177,7 +224,7 @@ SimStats runSimulation(const SimConfig& cfg, const SimOptions& opt) {
       const ImuSample m = imu.measure(traj.sample(t * 1e-9), kSimEpochNs + t);
       ImuDatagram d;
       d.seq = imu_seq++;
-      d.t_ns = m.t_ns;
+      d.t_ns = m.t_ns + draw.imu_clock_offset_ns;  // the IMU's own clock (hard world: a few ms off)
       for (int i = 0; i < 3; ++i) {
         d.gyro_radps[i] = static_cast<float>(m.gyro_radps[i]);
         d.acc_mps2[i] = static_cast<float>(m.acc_mps2[i]);
@@ -209,7 +256,7 @@ SimStats runSimulation(const SimConfig& cfg, const SimOptions& opt) {
     } else {  // t == t_lidar
       const int64_t t_first = lidar.nextPacketTimeNs();
       const bool want = opt.topview_points && opt.topview_t_s >= 0 && t_first >= opt.topview_t_s * 1e9 &&
-                        t_first < (opt.topview_t_s + 60.0 / cfg.lidar.rpm) * 1e9;
+                        t_first < (opt.topview_t_s + 60.0 / world.lidar.rpm) * 1e9;
       if (want != collecting) lidar.setDebugPoints(want ? opt.topview_points : nullptr);
       collecting = want;
       const LidarPacket& lp = lidar.nextPacket();
@@ -232,19 +279,19 @@ SimStats runSimulation(const SimConfig& cfg, const SimOptions& opt) {
 
   RecordingManifest m;
   m.generator = opt.generator;
-  m.lidar.model = std::string(velodyne::modelName(cfg.lidar.model));
+  m.lidar.model = std::string(velodyne::modelName(world.lidar.model));
   m.lidar.model.erase(std::remove(m.lidar.model.begin(), m.lidar.model.end(), '-'), m.lidar.model.end());
-  m.lidar.return_mode = cfg.lidar.mode == velodyne::ReturnMode::Dual   ? "dual"
-                        : cfg.lidar.mode == velodyne::ReturnMode::Last ? "last"
+  m.lidar.return_mode = world.lidar.mode == velodyne::ReturnMode::Dual   ? "dual"
+                        : world.lidar.mode == velodyne::ReturnMode::Last ? "last"
                                                                        : "strongest";
-  m.lidar.rpm = cfg.lidar.rpm;
-  m.lidar.T_imu_lidar = cfg.lidar.T_imu_lidar;
+  m.lidar.rpm = world.lidar.rpm;
+  m.lidar.T_imu_lidar = draw.T_imu_lidar_written;  // the calibration as told (hard world: slightly wrong)
   m.imu.port = kImuPort;
-  m.imu.rate_hz = cfg.imu.rate_hz;
-  m.imu.gyro_noise_density = opt.noise ? cfg.imu.gyro_noise_density : 0.0;
-  m.imu.acc_noise_density = opt.noise ? cfg.imu.acc_noise_density : 0.0;
-  m.imu.gyro_bias_random_walk = opt.noise ? cfg.imu.gyro_bias_random_walk : 0.0;
-  m.imu.acc_bias_random_walk = opt.noise ? cfg.imu.acc_bias_random_walk : 0.0;
+  m.imu.rate_hz = world.imu.rate_hz;
+  m.imu.gyro_noise_density = opt.noise ? world.imu.gyro_noise_density : 0.0;
+  m.imu.acc_noise_density = opt.noise ? world.imu.acc_noise_density : 0.0;
+  m.imu.gyro_bias_random_walk = opt.noise ? world.imu.gyro_bias_random_walk : 0.0;
+  m.imu.acc_bias_random_walk = opt.noise ? world.imu.acc_bias_random_walk : 0.0;
   m.wheel.dbc = dbc_copy.filename().string();
   m.wheel.message = names.message;
   m.wheel.signal_left = names.left;
@@ -253,13 +300,14 @@ SimStats runSimulation(const SimConfig& cfg, const SimOptions& opt) {
   m.wheel.signal_checksum = names.checksum;
   m.wheel.checksum_kind = names.checksum.empty() ? "none" : "liwo_sum8";
   m.wheel.kind = "pulse";
-  m.wheel.ticks_per_rev = cfg.wheel.ticks_per_rev;
-  m.wheel.rate_hz = cfg.wheel.rate_hz;
-  m.wheel.diameter_left_m = m.wheel.diameter_right_m = cfg.wheel.diameter_m;  // nominal: errors are unknown
-  m.wheel.track_width_m = cfg.wheel.track_width_m;
-  m.wheel.T_imu_wheel = cfg.wheel.T_imu_wheel;
-  m.gravity_mps2 = cfg.gravity_mps2;
+  m.wheel.ticks_per_rev = world.wheel.ticks_per_rev;
+  m.wheel.rate_hz = world.wheel.rate_hz;
+  m.wheel.diameter_left_m = m.wheel.diameter_right_m = world.wheel.diameter_m;  // nominal: errors are unknown
+  m.wheel.track_width_m = draw.track_width_written_m;
+  m.wheel.T_imu_wheel = draw.T_imu_wheel_written;
+  m.gravity_mps2 = world.gravity_mps2;
   saveManifest(opt.out_dir / "manifest.yaml", m);
+  writeSimTruth(opt.out_dir / "sim_truth.yaml", world, draw);
   stats.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return stats;
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 namespace liwo::sim {
 namespace {
@@ -22,6 +23,7 @@ double Ground::height(double x, double y) const {
     const double dx = x - h.center.x(), dy = y - h.center.y();
     z += h.height_m * std::exp(-(dx * dx + dy * dy) / (2.0 * h.sigma_m * h.sigma_m));
   }
+  for (const RoughWave& w : waves) z += w.amplitude_m * std::sin(w.k_radpm.x() * x + w.k_radpm.y() * y + w.phase_rad);
   return z;
 }
 
@@ -32,6 +34,8 @@ Eigen::Vector2d Ground::gradient(double x, double y) const {
     const double e = h.height_m * std::exp(-(dx * dx + dy * dy) / (2.0 * s2));
     g += Eigen::Vector2d(-dx / s2 * e, -dy / s2 * e);
   }
+  for (const RoughWave& w : waves)
+    g += w.amplitude_m * std::cos(w.k_radpm.x() * x + w.k_radpm.y() * y + w.phase_rad) * w.k_radpm;
   return g;
 }
 
@@ -44,6 +48,12 @@ Eigen::Matrix2d Ground::hessian(double x, double y) const {
     H(1, 1) += (dy * dy / s2 - 1.0) / s2 * e;
     H(0, 1) += dx * dy / (s2 * s2) * e;
   }
+  for (const RoughWave& w : waves) {
+    const double a = -w.amplitude_m * std::sin(w.k_radpm.x() * x + w.k_radpm.y() * y + w.phase_rad);
+    H(0, 0) += a * w.k_radpm.x() * w.k_radpm.x();
+    H(1, 1) += a * w.k_radpm.y() * w.k_radpm.y();
+    H(0, 1) += a * w.k_radpm.x() * w.k_radpm.y();
+  }
   H(1, 0) = H(0, 1);
   return H;
 }
@@ -51,7 +61,32 @@ Eigen::Matrix2d Ground::hessian(double x, double y) const {
 double Ground::maxSlope() const {
   double g = slope.norm();
   for (const Hill& h : hills) g += std::abs(h.height_m) / h.sigma_m * std::exp(-0.5);  // max of |∇ gaussian|
+  for (const RoughWave& w : waves) g += std::abs(w.amplitude_m) * w.k_radpm.norm();
   return g;
+}
+
+double Ground::roughAmplitude() const {
+  double a = 0.0;
+  for (const RoughWave& w : waves) a += std::abs(w.amplitude_m);
+  return a;
+}
+
+std::optional<Box> Mover::at(double t_s) const {
+  const double u = (t_s - t0_s) / dt_s;
+  if (poses.empty() || u < 0.0 || u > static_cast<double>(poses.size() - 1)) return std::nullopt;
+  const size_t last = poses.size() - 1;
+  const size_t i = std::min(static_cast<size_t>(u), last == 0 ? 0 : last - 1);
+  const MoverPose& a = poses[i];
+  const MoverPose& b = poses[std::min(i + 1, poses.size() - 1)];
+  if (!a.present || !b.present) return std::nullopt;
+  const double f = std::clamp(u - static_cast<double>(i), 0.0, 1.0);
+  const double dyaw = std::remainder(b.yaw_rad - a.yaw_rad, 2.0 * std::numbers::pi);
+  Box box;
+  box.center = Eigen::Vector3d(a.x + f * (b.x - a.x), a.y + f * (b.y - a.y), a.z + f * (b.z - a.z));
+  box.half_m = half_m;
+  box.yaw_rad = a.yaw_rad + f * dyaw;
+  box.reflectivity = reflectivity;
+  return box;
 }
 
 std::optional<Hit> intersectBox(const Box& b, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
@@ -123,7 +158,9 @@ std::optional<Hit> intersectSphere(const Sphere& s, const Eigen::Vector3d& o, co
   if (disc < 0) return std::nullopt;
   const double t = -bh - std::sqrt(disc);
   if (t <= t_min || t >= t_max) return std::nullopt;
-  return makeHit(t, (oc + t * d) / s.radius_m, d, s.reflectivity, s.foliage);
+  Hit h = makeHit(t, (oc + t * d) / s.radius_m, d, s.reflectivity, s.foliage);
+  h.chord_m = 2.0 * std::sqrt(disc);
+  return h;
 }
 
 std::optional<Hit> intersectGround(const Ground& g, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
@@ -134,6 +171,22 @@ std::optional<Hit> intersectGround(const Ground& g, const Eigen::Vector3d& o, co
     const Eigen::Vector2d gr = g.gradient(o.x() + t * d.x(), o.y() + t * d.y());
     return Eigen::Vector3d(-gr.x(), -gr.y(), 1.0).normalized();
   };
+  if (g.hills.empty() && !g.waves.empty()) {  // a rough plane: march only where the ray is inside the rough band
+    const double A = g.roughAmplitude() + 1e-6;
+    const double f0 = o.z() - (g.z0_m + g.slope.x() * o.x() + g.slope.y() * o.y());  // above the smooth plane
+    const double rate = d.z() - g.slope.x() * d.x() - g.slope.y() * d.y();
+    double t_a = std::max(t_min, 0.0), t_b = t_max;
+    if (rate < 0.0) {
+      t_a = std::max(t_a, (f0 - A) / -rate);
+      t_b = std::min(t_b, (f0 + A) / -rate);
+    } else if (f0 > A) {
+      return std::nullopt;
+    }
+    if (t_a >= t_b) return std::nullopt;
+    const auto t = marchGround(g, o, d, t_a, t_b);
+    if (!t || *t <= t_min || *t >= t_max) return std::nullopt;
+    return makeHit(*t, normalAt(*t), d, g.reflectivity);
+  }
   if (g.hills.empty()) {  // a plane: closed form
     const double f0 = f(0.0);
     const double rate = d.z() - g.slope.x() * d.x() - g.slope.y() * d.y();
@@ -259,6 +312,7 @@ void Scene::buildGroundGrid() {
   // the farthest distance (0.36 cell) of any point of the cell from the lattice.
   double curvature = 0.0;
   for (const Hill& h : g.hills) curvature += std::abs(h.height_m) / (h.sigma_m * h.sigma_m);
+  for (const RoughWave& w : g.waves) curvature += std::abs(w.amplitude_m) * w.k_radpm.squaredNorm();
   const double reach = 0.36 * g_cell_m_;
   for (int y = 0; y < g_ny_; ++y)
     for (int x = 0; x < g_nx_; ++x) {
@@ -342,9 +396,32 @@ void Scene::testCell(int cx, int cy, const Eigen::Vector3d& o, const Eigen::Vect
   }
 }
 
+void Scene::setMovers(std::vector<Mover> movers) {
+  movers_ = std::move(movers);
+  mover_t_s_ = -1e300;
+  setTime(0.0);
+}
+
+void Scene::setTime(double t_s) {
+  if (t_s == mover_t_s_ || movers_.empty()) return;
+  mover_t_s_ = t_s;
+  mover_now_.clear();
+  for (const Mover& m : movers_)
+    if (auto b = m.at(t_s)) mover_now_.push_back(*b);
+}
+
 std::optional<Hit> Scene::cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max) {
   std::optional<Hit> best = castGround(o, d, t_min, t_max);
   double t_best = best ? best->range_m : t_max;
+  for (const Box& b : mover_now_) {  // few: a bounding-sphere test, then the slabs
+    const Eigen::Vector3d oc = b.center - o;
+    const double along = oc.dot(d), r2 = b.half_m.squaredNorm();
+    if (along < -std::sqrt(r2) || (oc - along * d).squaredNorm() > r2) continue;
+    if (auto h = intersectBox(b, o, d, t_min, t_best)) {
+      t_best = h->range_m;
+      best = h;
+    }
+  }
   if (items_.empty()) return best;
   if (++ray_id_ == 0) {  // stamp wrap-around: clear once every 2^32 rays
     std::fill(stamp_.begin(), stamp_.end(), 0);

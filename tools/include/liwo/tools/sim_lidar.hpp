@@ -23,6 +23,8 @@ struct LidarSimConfig {
   double range_noise_m = 0.02;     // 1-sigma
   double dropout_prob = 0.01;      // a return lost at random
   double foliage_pass_prob = 0.4;  // a tree crown lets the beam through to a second surface
+  double foliage_free_path_m = 0.0;  // > 0: a crown returns from an exponential depth inside it (hard world)
+  double outlier_prob = 0.0;         // a return replaced by a random range in front of the hit (dust, rain)
   Eigen::Isometry3d T_imu_lidar = Eigen::Isometry3d::Identity();
 };
 
@@ -54,12 +56,14 @@ class LidarSimulator {
     uint8_t intensity = 0;
   };
   void fire(const Eigen::Vector3d& o, const Eigen::Vector3d& d, Return& strongest, Return& last);
+  std::optional<Hit> castScattering(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max);
   Return toReturn(const Hit& h, const Eigen::Vector3d& d, bool noisy);
 
   LidarSimConfig cfg_;
   Scene& scene_;
   const Trajectory& traj_;
   Rng rng_;
+  Rng rng_hard_;  // the hard world's draws, apart so that today's scenes keep their bytes
   int lasers_;
   int firings_per_packet_;
   int64_t packet_ns_;

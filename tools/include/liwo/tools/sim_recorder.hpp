@@ -1,6 +1,6 @@
 #pragma once
 // Runs a simulation and writes a recording v1 folder (docs/recording.md): lidar_imu.pcap, wheels.log,
-// manifest.yaml, ground_truth.tum and a copy of the wheel DBC.
+// manifest.yaml, ground_truth.tum and a copy of the wheel DBC; and sim_truth.yaml (true vs written calibration).
 #include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
@@ -33,6 +33,7 @@ struct SimOptions {
 struct SimStats {
   uint64_t lidar_packets = 0, position_packets = 0, imu_datagrams = 0, wheel_frames = 0, gt_poses = 0;
   double max_horizontal_acc_mps2 = 0.0;
+  size_t movers = 0, primitives = 0;
   double wall_s = 0.0;
 };
 

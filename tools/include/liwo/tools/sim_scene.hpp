@@ -14,11 +14,19 @@ struct Hill {
   double sigma_m = 1.0;
 };
 
-// z = z0 + slope · xy + Σ hills; smooth, with analytic gradient and Hessian (the vehicle rides on it).
+// Road roughness: one plane wave a sin(k · xy + phase) (the hard world sums a few, wavelengths 0.5-5 m).
+struct RoughWave {
+  Eigen::Vector2d k_radpm = Eigen::Vector2d::Zero();  // wave vector, |k| = 2 pi / wavelength
+  double amplitude_m = 0.0;
+  double phase_rad = 0.0;
+};
+
+// z = z0 + slope · xy + Σ hills + Σ waves; smooth, with analytic gradient and Hessian (the vehicle rides on it).
 struct Ground {
   double z0_m = 0.0;
   Eigen::Vector2d slope = Eigen::Vector2d::Zero();
   std::vector<Hill> hills;
+  std::vector<RoughWave> waves;
   double reflectivity = 0.2;
 
   double height(double x, double y) const;
@@ -26,6 +34,8 @@ struct Ground {
   Eigen::Matrix2d hessian(double x, double y) const;
   // Upper bound of |gradient| anywhere (for safe ray marching).
   double maxSlope() const;
+  // Upper bound of |Σ waves| (the rough band around the smooth ground).
+  double roughAmplitude() const;
 };
 
 // A box standing upright, rotated by yaw about z.
@@ -57,6 +67,23 @@ struct Hit {
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // unit, facing the ray
   double reflectivity = 0.0;
   bool foliage = false;
+  double chord_m = 0.0;  // length of the ray inside the primitive (spheres: for scattering foliage)
+};
+
+// A primitive moving during the drive (cars, pedestrians): a box whose pose is sampled every dt_s from t0_s
+// and interpolated linearly; outside the samples, or where a sample is absent, it is not in the scene.
+struct MoverPose {
+  double x = 0.0, y = 0.0, z = 0.0, yaw_rad = 0.0;  // box centre
+  bool present = false;
+};
+struct Mover {
+  Eigen::Vector3d half_m = Eigen::Vector3d::Ones();
+  double reflectivity = 0.7;
+  double t0_s = 0.0;
+  double dt_s = 0.05;
+  std::vector<MoverPose> poses;
+  // The box at time t (nullopt: not in the scene then).
+  std::optional<Box> at(double t_s) const;
 };
 
 struct SceneGeometry {
@@ -89,6 +116,11 @@ class Scene {
   // First hit of the ray o + t d, t in (t_min, t_max).
   std::optional<Hit> cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max);
 
+  // Moving primitives: tested apart from the static grid, at the time set by setTime (the ray's time).
+  void setMovers(std::vector<Mover> movers);
+  void setTime(double t_s);
+  const std::vector<Mover>& movers() const { return movers_; }
+
   const SceneGeometry& geometry() const { return geo_; }
   size_t primitiveCount() const { return geo_.boxes.size() + geo_.cylinders.size() + geo_.spheres.size(); }
 
@@ -100,6 +132,9 @@ class Scene {
                 std::optional<Hit>& best, double& t_best);
 
   SceneGeometry geo_;
+  std::vector<Mover> movers_;
+  std::vector<Box> mover_now_;  // the movers present at the current time
+  double mover_t_s_ = -1e300;
   double cell_m_;
   Eigen::Vector2d origin_ = Eigen::Vector2d::Zero();  // corner of cell (0, 0)
   int nx_ = 0, ny_ = 0;

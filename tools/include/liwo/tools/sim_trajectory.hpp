@@ -54,6 +54,15 @@ class Trajectory {
   // Position and rotation only (cheaper; used per LiDAR firing sequence).
   void pose(double t_s, Eigen::Vector3d& p, Eigen::Matrix3d& R) const;
 
+  // Planar pose (x, y, heading) of the path at arc length s (laps and the straight extension included).
+  void pathPose(double s_m, double& x, double& y, double& psi) const {
+    double kappa = 0.0;
+    pathAt(s_m, x, y, psi, kappa);
+  }
+  // Length of one lap of the path (0: no path, straight ahead).
+  double pathLength() const { return path_length_; }
+  bool loops() const { return spec_.loop; }
+
   double duration() const { return duration_s_; }
   // Largest horizontal (lateral + longitudinal) acceleration over the run, sampled at 20 Hz (a sanity figure).
   double maxHorizontalAcc() const;
