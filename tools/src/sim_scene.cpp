@@ -10,6 +10,26 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+// The root of f bracketed by f(a) > 0 >= f(b): Illinois-style false position to 0.2 mm (a tenth of the range
+// resolution).
+template <class F>
+double refineRoot(const F& f, double a, double fa, double b, double fb) {
+  for (int k = 0; k < 40 && b - a > 2e-4; ++k) {
+    const double m = b - fb * (b - a) / (fb - fa);
+    const double fm = f(m);
+    if (fm > 0.0) {
+      a = m;
+      fa = fm;
+      fb *= 0.5;
+    } else {
+      b = m;
+      fb = fm;
+      fa *= 0.5;
+    }
+  }
+  return 0.5 * (a + b);
+}
+
 Hit makeHit(double t, Eigen::Vector3d n, const Eigen::Vector3d& d, double refl, bool foliage = false) {
   if (n.dot(d) > 0) n = -n;
   return {t, n, refl, foliage};
@@ -183,7 +203,18 @@ std::optional<Hit> intersectGround(const Ground& g, const Eigen::Vector3d& o, co
       return std::nullopt;
     }
     if (t_a >= t_b) return std::nullopt;
-    const auto t = marchGround(g, o, d, t_a, t_b);
+    // Steeper than any wave: the height above the ground falls monotonically, one root in the band.
+    const double dxy = std::hypot(d.x(), d.y());
+    std::optional<double> t;
+    if (rate + (g.maxSlope() - g.slope.norm()) * dxy < 0.0) {
+      const double fa = f(t_a), fb = f(t_b);
+      if (fa <= 0.0)
+        t = t_a;
+      else if (fb <= 0.0)
+        t = refineRoot(f, t_a, fa, t_b, fb);
+    } else {
+      t = marchGround(g, o, d, t_a, t_b);
+    }
     if (!t || *t <= t_min || *t >= t_max) return std::nullopt;
     return makeHit(*t, normalAt(*t), d, g.reflectivity);
   }
@@ -212,23 +243,7 @@ std::optional<double> marchGround(const Ground& g, const Eigen::Vector3d& o, con
     const double step = std::max(ft / L, 0.05 + 0.002 * t);
     const double t_next = std::min(t + step, t_b);
     const double f_next = f(t_next);
-    if (f_next <= 0.0) {
-      double a = t, fa = ft, b = t_next, fb = f_next;  // Illinois-style false position
-      for (int k = 0; k < 40 && b - a > 2e-4; ++k) {   // 0.2 mm: a tenth of the range resolution
-        const double m = b - fb * (b - a) / (fb - fa);
-        const double fm = f(m);
-        if (fm > 0.0) {
-          a = m;
-          fa = fm;
-          fb *= 0.5;
-        } else {
-          b = m;
-          fb = fm;
-          fa *= 0.5;
-        }
-      }
-      return 0.5 * (a + b);
-    }
+    if (f_next <= 0.0) return refineRoot(f, t, ft, t_next, f_next);
     t = t_next;
     ft = f_next;
   }
@@ -403,7 +418,8 @@ void Scene::setMovers(std::vector<Mover> movers) {
 }
 
 void Scene::setTime(double t_s) {
-  if (t_s == mover_t_s_ || movers_.empty()) return;
+  // Within 20 us (the lasers of one firing sequence) a mover moves < 0.3 mm: keep its pose.
+  if (movers_.empty() || std::abs(t_s - mover_t_s_) < 20e-6) return;
   mover_t_s_ = t_s;
   mover_now_.clear();
   for (const Mover& m : movers_)
