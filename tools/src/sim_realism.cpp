@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <unordered_map>
 
 #include "liwo/tools/sim_config.hpp"
 #include "liwo/tools/sim_random.hpp"
@@ -59,7 +60,84 @@ struct PathSample {
   double x, y, psi;
 };
 
+// The footprints of what stands on the ground (precomputed: the ground height is not cheap), in a grid of
+// kCell cells, each listing the footprints within kReach of it; distances beyond kReach come out as kReach.
+class Footprints {
+ public:
+  static constexpr double kCell = 8.0, kReach = 6.0;
+
+  explicit Footprints(const SceneGeometry& g) { add(g, 0); }
+  // Adds the primitives of g from index `from_box` on (boxes), and all new cylinders and spheres.
+  void add(const SceneGeometry& g, size_t from_box) {
+    for (size_t i = from_box; i < g.boxes.size(); ++i) {
+      const Box& b = g.boxes[i];
+      if (standsOnGround(g.ground, b.center.head<2>(), b.center.z() - b.half_m.z()))
+        insert({b.center.head<2>(), b.half_m.x(), b.half_m.y(), std::cos(b.yaw_rad), std::sin(b.yaw_rad), false});
+    }
+    for (; cyl_ < g.cylinders.size(); ++cyl_) {
+      const Cylinder& c = g.cylinders[cyl_];
+      if (standsOnGround(g.ground, c.center, c.z_min_m)) insert({c.center, c.radius_m, 0, 1, 0, true});
+    }
+    for (; sph_ < g.spheres.size(); ++sph_) {
+      const Sphere& s = g.spheres[sph_];
+      if (standsOnGround(g.ground, s.center.head<2>(), s.center.z() - s.radius_m))
+        insert({s.center.head<2>(), s.radius_m, 0, 1, 0, true});
+    }
+  }
+  double clearance(const Eigen::Vector2d& xy) const {
+    const auto it = cells_.find(key(cellOf(xy.x()), cellOf(xy.y())));
+    double d = kReach;
+    if (it == cells_.end()) return d;
+    for (const uint32_t i : it->second) d = std::min(d, distance(fps_[i], xy));
+    return std::max(d, 0.0);
+  }
+
+ private:
+  struct Fp {
+    Eigen::Vector2d c;
+    double hx, hy, cos_yaw, sin_yaw;
+    bool round;  // a circle of radius hx
+  };
+  static double distance(const Fp& f, const Eigen::Vector2d& xy) {
+    const Eigen::Vector2d rel = xy - f.c;
+    if (f.round) return rel.norm() - f.hx;
+    const double lx = std::max(std::abs(f.cos_yaw * rel.x() + f.sin_yaw * rel.y()) - f.hx, 0.0);
+    const double ly = std::max(std::abs(-f.sin_yaw * rel.x() + f.cos_yaw * rel.y()) - f.hy, 0.0);
+    return std::sqrt(lx * lx + ly * ly);
+  }
+  static int64_t cellOf(double v) { return static_cast<int64_t>(std::floor(v / kCell)); }
+  static int64_t key(int64_t x, int64_t y) { return x * 1'000'003 + y; }
+  void insert(const Fp& f) {
+    const double r = std::hypot(f.hx, f.hy) + kReach;
+    const auto id = static_cast<uint32_t>(fps_.size());
+    fps_.push_back(f);
+    for (int64_t y = cellOf(f.c.y() - r); y <= cellOf(f.c.y() + r); ++y)
+      for (int64_t x = cellOf(f.c.x() - r); x <= cellOf(f.c.x() + r); ++x) cells_[key(x, y)].push_back(id);
+  }
+  std::vector<Fp> fps_;
+  std::unordered_map<int64_t, std::vector<uint32_t>> cells_;
+  size_t cyl_ = 0, sph_ = 0;
+};
+
 }  // namespace
+
+double clearance(const SceneGeometry& g, const Eigen::Vector2d& xy) {
+  double d = std::numeric_limits<double>::infinity();
+  for (const Box& b : g.boxes) {
+    if (!standsOnGround(g.ground, b.center.head<2>(), b.center.z() - b.half_m.z())) continue;
+    const double c = std::cos(b.yaw_rad), s = std::sin(b.yaw_rad);
+    const Eigen::Vector2d rel = xy - b.center.head<2>();
+    const double lx = std::abs(c * rel.x() + s * rel.y()) - b.half_m.x();
+    const double ly = std::abs(-s * rel.x() + c * rel.y()) - b.half_m.y();
+    d = std::min(d, std::hypot(std::max(lx, 0.0), std::max(ly, 0.0)));
+  }
+  for (const Cylinder& c : g.cylinders)
+    if (standsOnGround(g.ground, c.center, c.z_min_m)) d = std::min(d, (xy - c.center).norm() - c.radius_m);
+  for (const Sphere& s : g.spheres)
+    if (standsOnGround(g.ground, s.center.head<2>(), s.center.z() - s.radius_m))
+      d = std::min(d, (xy - s.center.head<2>()).norm() - s.radius_m);
+  return std::max(d, 0.0);
+}
 
 RealismConfig hardRealism() {
   RealismConfig r;
@@ -157,24 +235,6 @@ Ground rideGround(const Ground& g, const RealismConfig& r) {
   return ride;
 }
 
-double clearance(const SceneGeometry& g, const Eigen::Vector2d& xy) {
-  double d = std::numeric_limits<double>::infinity();
-  for (const Box& b : g.boxes) {
-    if (!standsOnGround(g.ground, b.center.head<2>(), b.center.z() - b.half_m.z())) continue;
-    const double c = std::cos(b.yaw_rad), s = std::sin(b.yaw_rad);
-    const Eigen::Vector2d rel = xy - b.center.head<2>();
-    const double lx = std::abs(c * rel.x() + s * rel.y()) - b.half_m.x();
-    const double ly = std::abs(-s * rel.x() + c * rel.y()) - b.half_m.y();
-    d = std::min(d, std::hypot(std::max(lx, 0.0), std::max(ly, 0.0)));
-  }
-  for (const Cylinder& c : g.cylinders)
-    if (standsOnGround(g.ground, c.center, c.z_min_m)) d = std::min(d, (xy - c.center).norm() - c.radius_m);
-  for (const Sphere& s : g.spheres)
-    if (standsOnGround(g.ground, s.center.head<2>(), s.center.z() - s.radius_m))
-      d = std::min(d, (xy - s.center.head<2>()).norm() - s.radius_m);
-  return std::max(d, 0.0);
-}
-
 void placeRealismObjects(SimConfig& cfg, const Trajectory& traj, uint64_t seed, RealismDraw& draw) {
   const RealismConfig& r = cfg.realism;
   if (!r.enabled) return;
@@ -241,6 +301,7 @@ void placeRealismObjects(SimConfig& cfg, const Trajectory& traj, uint64_t seed, 
     }
   }
 
+  Footprints standing(geo);
   // 1. Curbs along both road edges, where nothing stands and the road does not pass nearer.
   if (r.curb_height_m > 0.0) {
     std::vector<Box> curbs;
@@ -249,7 +310,7 @@ void placeRealismObjects(SimConfig& cfg, const Trajectory& traj, uint64_t seed, 
       for (const double side : {-1.0, 1.0}) {
         const Eigen::Vector3d p = beside(s, side * (r.curb_offset_m + 0.5 * kCurbWidth));
         const Eigen::Vector2d xy = p.head<2>();
-        if (roadDistance(xy) < r.curb_offset_m || clearance(geo, xy) < 0.9) continue;
+        if (standing.clearance(xy) < 0.9 || roadDistance(xy) < r.curb_offset_m) continue;
         const double z = geo.ground.height(xy.x(), xy.y());
         Box c;
         c.center = Eigen::Vector3d(xy.x(), xy.y(), z + 0.5 * (r.curb_height_m - kBelow));
@@ -258,7 +319,9 @@ void placeRealismObjects(SimConfig& cfg, const Trajectory& traj, uint64_t seed, 
         c.reflectivity = 0.35;
         curbs.push_back(c);
       }
+    const size_t first = geo.boxes.size();
     geo.boxes.insert(geo.boxes.end(), curbs.begin(), curbs.end());
+    standing.add(geo, first);
   }
 
   // 3. Bushes and hedges (rows of overlapping crowns) beyond the curbs.
@@ -272,11 +335,14 @@ void placeRealismObjects(SimConfig& cfg, const Trajectory& traj, uint64_t seed, 
     bool ok = true;
     for (int k = 0; k < count && ok; ++k) {
       const Eigen::Vector2d xy = beside(s + 0.8 * radius * k, side * off).head<2>();
-      ok = roadDistance(xy) > r.curb_offset_m + 1.0 + radius && clearance(geo, xy) > radius + 0.2;
+      ok = standing.clearance(xy) > radius + 0.2 && roadDistance(xy) > r.curb_offset_m + 1.0 + radius;
       parts.push_back({Eigen::Vector3d(xy.x(), xy.y(), geo.ground.height(xy.x(), xy.y()) + 0.6 * radius), radius,
                        0.25, true});
     }
-    if (ok) geo.spheres.insert(geo.spheres.end(), parts.begin(), parts.end());
+    if (ok) {
+      geo.spheres.insert(geo.spheres.end(), parts.begin(), parts.end());
+      standing.add(geo, geo.boxes.size());
+    }
   }
 
   // 4. Movers, sampled every 50 ms. A mover whose footprint would touch a standing object is moved to another
@@ -309,7 +375,7 @@ void placeRealismObjects(SimConfig& cfg, const Trajectory& traj, uint64_t seed, 
         const Eigen::Vector2d fwd(std::cos(yaw), std::sin(yaw));
         if (k % 2 == 0)  // footprint as three circles along its length, checked every 0.1 s
           for (const double f : {-1.0, 0.0, 1.0})
-            if (clearance(geo, p.head<2>() + f * (half.x() - half.y()) * fwd) < half.y() + 0.1) free = false;
+            if (standing.clearance(p.head<2>() + f * (half.x() - half.y()) * fwd) < half.y() + 0.1) free = false;
         m.poses[static_cast<size_t>(k)] = {p.x(), p.y(), geo.ground.height(p.x(), p.y()) + half.z(), yaw, true};
         any = true;
       }
