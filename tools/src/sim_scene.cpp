@@ -111,7 +111,11 @@ std::optional<Box> Mover::at(double t_s) const {
 
 std::optional<Hit> intersectBox(const Box& b, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
                                 double t_max) {
-  const double c = std::cos(b.yaw_rad), s = std::sin(b.yaw_rad);
+  return intersectBoxCS(b, std::cos(b.yaw_rad), std::sin(b.yaw_rad), o, d, t_min, t_max);
+}
+
+std::optional<Hit> intersectBoxCS(const Box& b, double c, double s, const Eigen::Vector3d& o,
+                                  const Eigen::Vector3d& d, double t_min, double t_max) {
   const Eigen::Vector3d rel = o - b.center;
   const Eigen::Vector3d lo(c * rel.x() + s * rel.y(), -s * rel.x() + c * rel.y(), rel.z());
   const Eigen::Vector3d ld(c * d.x() + s * d.y(), -s * d.x() + c * d.y(), d.z());
@@ -204,16 +208,33 @@ std::optional<Hit> intersectGround(const Ground& g, const Eigen::Vector3d& o, co
     }
     if (t_a >= t_b) return std::nullopt;
     // Steeper than any wave: the height above the ground falls monotonically, one root in the band.
+    // Bound of the waves' slope along this ray (tighter than the isotropic one: more rays take the fast path).
+    double wave_rate = 0.0;
+    for (const RoughWave& w : g.waves) wave_rate += std::abs(w.amplitude_m * (w.k_radpm.x() * d.x() + w.k_radpm.y() * d.y()));
     const double dxy = std::hypot(d.x(), d.y());
     std::optional<double> t;
-    if (rate + (g.maxSlope() - g.slope.norm()) * dxy < 0.0) {
-      const double fa = f(t_a), fb = f(t_b);
-      if (fa <= 0.0)
-        t = t_a;
-      else if (fb <= 0.0)
-        t = refineRoot(f, t_a, fa, t_b, fb);
+    if (rate + wave_rate < 0.0) {
+      // Safeguarded Newton from the smooth plane's hit (f is nearly linear: two or three steps).
+      double a = t_a, b = t_b, tt = std::clamp(f0 / -rate, t_a, t_b);
+      for (int k = 0; k < 20; ++k) {
+        const double x = o.x() + tt * d.x(), y = o.y() + tt * d.y();
+        double z = g.z0_m + g.slope.x() * x + g.slope.y() * y, slope_along = g.slope.x() * d.x() + g.slope.y() * d.y();
+        for (const RoughWave& w : g.waves) {
+          const double th = w.k_radpm.x() * x + w.k_radpm.y() * y + w.phase_rad;
+          z += w.amplitude_m * std::sin(th);
+          slope_along += w.amplitude_m * std::cos(th) * (w.k_radpm.x() * d.x() + w.k_radpm.y() * d.y());
+        }
+        const double fz = o.z() + tt * d.z() - z;
+        if (std::abs(fz) < 2e-5) break;  // 0.02 mm below or above the surface
+        (fz > 0.0 ? a : b) = tt;
+        double next = tt - fz / (d.z() - slope_along);
+        if (!(next > a && next < b)) next = 0.5 * (a + b);
+        tt = next;
+      }
+      if (tt < t_max && f(tt) <= 2e-5 && (tt > t_a || f(t_a) <= 2e-5)) t = tt;
     } else {
-      t = marchGround(g, o, d, t_a, t_b);
+      const double along = std::abs(g.slope.x() * d.x() + g.slope.y() * d.y()) + wave_rate;
+      t = marchGround(g, o, d, t_a, t_b, dxy > 1e-12 ? along / dxy : -1.0);
     }
     if (!t || *t <= t_min || *t >= t_max) return std::nullopt;
     return makeHit(*t, normalAt(*t), d, g.reflectivity);
@@ -265,6 +286,7 @@ Scene::Scene(SceneGeometry geometry, double cell_m) : geo_(std::move(geometry)),
     bounds.emplace_back(s.center.x() - s.radius_m, s.center.y() - s.radius_m, s.center.x() + s.radius_m,
                         s.center.y() + s.radius_m);
   stamp_.assign(bounds.size(), 0);
+  for (const Box& b : geo_.boxes) box_cs_.emplace_back(std::cos(b.yaw_rad), std::sin(b.yaw_rad));
   buildGroundGrid();
   if (bounds.empty()) return;
   Eigen::Vector2d lo(kInf, kInf), hi(-kInf, -kInf);
@@ -399,7 +421,7 @@ void Scene::testCell(int cx, int cy, const Eigen::Vector3d& o, const Eigen::Vect
     stamp_[id] = ray_id_;
     std::optional<Hit> h;
     if (id < nb)
-      h = intersectBox(geo_.boxes[id], o, d, t_min, t_best);
+      h = intersectBoxCS(geo_.boxes[id], box_cs_[id].x(), box_cs_[id].y(), o, d, t_min, t_best);
     else if (id < nb + nc)
       h = intersectCylinder(geo_.cylinders[id - nb], o, d, t_min, t_best);
     else

@@ -96,6 +96,9 @@ struct SceneGeometry {
 // Analytic intersections; each returns the ray parameter t in (t_min, t_max) of the first hit (dir unit length).
 std::optional<Hit> intersectBox(const Box& b, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
                                 double t_max);
+// The same with the box's cos(yaw), sin(yaw) given (the scene keeps them per box).
+std::optional<Hit> intersectBoxCS(const Box& b, double cos_yaw, double sin_yaw, const Eigen::Vector3d& o,
+                                  const Eigen::Vector3d& d, double t_min, double t_max);
 std::optional<Hit> intersectCylinder(const Cylinder& c, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
                                      double t_min, double t_max);
 std::optional<Hit> intersectSphere(const Sphere& s, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
@@ -141,6 +144,7 @@ class Scene {
   std::vector<uint32_t> cell_begin_;  // CSR layout: cell i holds items_[cell_begin_[i] .. cell_begin_[i+1])
   std::vector<uint32_t> items_;       // primitive id: boxes, then cylinders, then spheres
   std::vector<uint32_t> stamp_;       // per primitive: last ray that tested it
+  std::vector<Eigen::Vector2d> box_cs_;  // per box: cos and sin of its yaw
   uint32_t ray_id_ = 0;
   // Hilly ground: an upper bound of the height per cell, so a ray skips the cells it passes above.
   double g_cell_m_ = 2.0;
