@@ -5,8 +5,8 @@
 #include <unistd.h>
 
 #include <cmath>
-#include <set>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "liwo/core/so3.hpp"
@@ -49,7 +49,8 @@ TEST(SimRealism, OffByDefaultAndTheHardBlockParses) {
     EXPECT_FALSE(loadScene(name).realism.enabled) << name;
     EXPECT_TRUE(loadScene(name, true).realism.enabled) << name;
   }
-  std::string text = builtinSceneYaml("urban_loop") + "realism: {preset: hard, cars_alongside: 1, curb_height_m: 0}\n";
+  std::string text =
+      builtinSceneYaml("urban_loop") + "realism: {preset: hard, cars_alongside: 1, curb_height_m: 0}\n";
   const SimConfig c = parseScene(text, "t.yaml");
   EXPECT_TRUE(c.realism.enabled);
   EXPECT_EQ(c.realism.cars_alongside, 1);
@@ -135,8 +136,10 @@ TEST(SimRealism, CurbsReliefAndBushesArePlaced) {
   for (size_t i = plain.geometry.boxes.size(); i < w.cfg.geometry.boxes.size(); ++i) {
     const Box& b = w.cfg.geometry.boxes[i];
     const double top = b.center.z() + b.half_m.z() - w.cfg.geometry.ground.height(b.center.x(), b.center.y());
-    if (std::abs(top - 0.15) < 0.08 && b.half_m.y() < 0.2) ++curbs;
-    else ++relief;
+    if (std::abs(top - 0.15) < 0.08 && b.half_m.y() < 0.2)
+      ++curbs;
+    else
+      ++relief;
   }
   EXPECT_GT(curbs, 300);   // 2 x 560 m of road, 1.5 m pieces, some left out beside parked cars or poles
   EXPECT_GT(relief, 500);  // pillars and ledges
@@ -243,7 +246,8 @@ TEST(SimRealism, CarsDriveAlongsideAndMove) {
   for (const Mover& m : w.draw.movers)
     for (double t = 0.0; t < 60.0; t += 0.5)
       if (const auto b = m.at(t)) {
-        EXPECT_NEAR(b->center.z() - b->half_m.z(), w.cfg.geometry.ground.height(b->center.x(), b->center.y()), 1e-6);
+        EXPECT_NEAR(b->center.z() - b->half_m.z(), w.cfg.geometry.ground.height(b->center.x(), b->center.y()),
+                    1e-6);
         EXPECT_GT(clearance(w.cfg.geometry, b->center.head<2>()), b->half_m.y());
       }
 }
@@ -319,8 +323,10 @@ TEST(SimRealism, LidarNoiseDropoutsAndOutliers) {
   int outliers = 0;
   std::vector<double> good;
   for (double x : r)
-    if (x < 9.8) ++outliers;
-    else good.push_back(x - 10.0);
+    if (x < 9.8)
+      ++outliers;
+    else
+      good.push_back(x - 10.0);
   const double frac = static_cast<double>(outliers) / static_cast<double>(r.size());
   EXPECT_GT(frac, 0.01);
   EXPECT_LT(frac, 0.04);
@@ -364,7 +370,8 @@ TEST(SimRealism, ManifestCalibrationIsSlightlyWrong) {
     std::stringstream ss;
     ss << f.rdbuf();
     const std::string text = ss.str();
-    for (const char* key : {"true:", "written:", "errors:", "lidar_rotation_deg:", "radius_left:", "imu_clock_offset_ns:"})
+    for (const char* key :
+         {"true:", "written:", "errors:", "lidar_rotation_deg:", "radius_left:", "imu_clock_offset_ns:"})
       EXPECT_NE(text.find(key), std::string::npos) << key;
     SimConfig c = loadScene("urban_loop", true);
     const RealismDraw d = drawRealism(c, seed);

@@ -157,18 +157,41 @@ Range range(const Node& n, const std::string& key, const Range& fallback) {
 }
 
 void parseRealism(const Node& n, RealismConfig& r) {
-  static const char* const kKeys[] = {
-      "preset", "ground_roughness_m", "ground_waves", "ground_wavelength_m", "ride_cutoff_wavelength_m",
-      "curb_height_m", "curb_offset_m", "facade_relief_m", "foliage_scatter", "foliage_free_path_m",
-      "bushes_per_100m", "cars_alongside", "cars_oncoming", "pedestrians", "lane_offset_m", "alongside_hold_s",
-      "range_noise_m", "dropout_prob", "outlier_prob", "lidar_rotation_error_deg", "lidar_translation_error_m",
-      "imu_mount_rotation_error_deg", "imu_mount_translation_error_m", "track_width_error", "wheel_radius_error",
-      "imu_clock_offset_ms", "acc_vibration_rms_mps2", "gyro_vibration_rms_radps", "vibration_band_hz",
-      "vibration_ref_speed_mps"};
+  static const char* const kKeys[] = {"preset",
+                                      "ground_roughness_m",
+                                      "ground_waves",
+                                      "ground_wavelength_m",
+                                      "ride_cutoff_wavelength_m",
+                                      "curb_height_m",
+                                      "curb_offset_m",
+                                      "facade_relief_m",
+                                      "foliage_scatter",
+                                      "foliage_free_path_m",
+                                      "bushes_per_100m",
+                                      "cars_alongside",
+                                      "cars_oncoming",
+                                      "pedestrians",
+                                      "lane_offset_m",
+                                      "alongside_hold_s",
+                                      "range_noise_m",
+                                      "dropout_prob",
+                                      "outlier_prob",
+                                      "lidar_rotation_error_deg",
+                                      "lidar_translation_error_m",
+                                      "imu_mount_rotation_error_deg",
+                                      "imu_mount_translation_error_m",
+                                      "track_width_error",
+                                      "wheel_radius_error",
+                                      "imu_clock_offset_ms",
+                                      "acc_vibration_rms_mps2",
+                                      "gyro_vibration_rms_radps",
+                                      "vibration_band_hz",
+                                      "vibration_ref_speed_mps"};
   if (!n.node.IsMap()) n.fail("must be a map (e.g. {preset: hard})");
   for (const auto& kv : n.node) {
     const std::string key = kv.first.as<std::string>();
-    if (std::find_if(std::begin(kKeys), std::end(kKeys), [&](const char* k) { return key == k; }) == std::end(kKeys))
+    if (std::find_if(std::begin(kKeys), std::end(kKeys), [&](const char* k) { return key == k; }) ==
+        std::end(kKeys))
       n.at(key).fail("unknown realism key (docs/simulator.md, \"The hard world\")");
   }
   if (n.has("preset")) {

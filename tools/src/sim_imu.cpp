@@ -17,8 +17,10 @@ ImuSimulator::ImuSimulator(const ImuSimConfig& cfg, const Eigen::Vector3d& gravi
     const double rms = tones == &acc_tones_ ? cfg_.acc_vibration_rms_mps2 : cfg_.gyro_vibration_rms_radps;
     for (int axis = 0; axis < 3; ++axis)
       for (int k = 0; k < kTones; ++k) {
-        const double f = cfg_.vibration_band_lo_hz + (cfg_.vibration_band_hi_hz - cfg_.vibration_band_lo_hz) * vib.uniform();
-        tones->push_back({2.0 * std::numbers::pi * f, 2.0 * std::numbers::pi * vib.uniform(), rms * per_tone * axis_weight[axis]});
+        const double f =
+            cfg_.vibration_band_lo_hz + (cfg_.vibration_band_hi_hz - cfg_.vibration_band_lo_hz) * vib.uniform();
+        tones->push_back({2.0 * std::numbers::pi * f, 2.0 * std::numbers::pi * vib.uniform(),
+                          rms * per_tone * axis_weight[axis]});
       }
   }
 }

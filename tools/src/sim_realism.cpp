@@ -188,8 +188,8 @@ RealismDraw drawRealism(SimConfig& cfg, uint64_t seed) {
     std::vector<RoughWave> waves;
     double sum = 0.0;
     for (int i = 0; i < r.ground_waves; ++i) {
-      const double lambda = r.ground_wavelength_m.lo *
-                            std::pow(r.ground_wavelength_m.hi / r.ground_wavelength_m.lo, rng.uniform());
+      const double lambda =
+          r.ground_wavelength_m.lo * std::pow(r.ground_wavelength_m.hi / r.ground_wavelength_m.lo, rng.uniform());
       const double dir = 2.0 * kPi * rng.uniform();
       RoughWave w;
       w.k_radpm = 2.0 * kPi / lambda * Eigen::Vector2d(std::cos(dir), std::sin(dir));
@@ -209,12 +209,12 @@ RealismDraw drawRealism(SimConfig& cfg, uint64_t seed) {
     cfg.wheel.radius_error_left = drawSign(rng) * drawIn(rng, r.wheel_radius_error);
     cfg.wheel.radius_error_right = drawSign(rng) * drawIn(rng, r.wheel_radius_error);
   }
-  out.T_imu_lidar_written = perturb(cfg.lidar.T_imu_lidar, rng, r.lidar_rotation_error_deg,
-                                    r.lidar_translation_error_m, out.lidar_rotation_error_deg,
-                                    out.lidar_translation_error_m);
-  out.T_imu_wheel_written = perturb(cfg.wheel.T_imu_wheel, rng, r.imu_mount_rotation_error_deg,
-                                    r.imu_mount_translation_error_m, out.imu_mount_rotation_error_deg,
-                                    out.imu_mount_translation_error_m);
+  out.T_imu_lidar_written =
+      perturb(cfg.lidar.T_imu_lidar, rng, r.lidar_rotation_error_deg, r.lidar_translation_error_m,
+              out.lidar_rotation_error_deg, out.lidar_translation_error_m);
+  out.T_imu_wheel_written =
+      perturb(cfg.wheel.T_imu_wheel, rng, r.imu_mount_rotation_error_deg, r.imu_mount_translation_error_m,
+              out.imu_mount_rotation_error_deg, out.imu_mount_translation_error_m);
   out.track_width_written_m = cfg.wheel.track_width_m * (1.0 + drawSign(rng) * r.track_width_error);
   if (r.imu_clock_offset_ms.hi > 0.0)
     out.imu_clock_offset_ns = std::llround(drawSign(rng) * drawIn(rng, r.imu_clock_offset_ms) * 1e6);
@@ -336,8 +336,8 @@ void placeRealismObjects(SimConfig& cfg, const Trajectory& traj, uint64_t seed, 
     for (int k = 0; k < count && ok; ++k) {
       const Eigen::Vector2d xy = beside(s + 0.8 * radius * k, side * off).head<2>();
       ok = standing.clearance(xy) > radius + 0.2 && roadDistance(xy) > r.curb_offset_m + 1.0 + radius;
-      parts.push_back({Eigen::Vector3d(xy.x(), xy.y(), geo.ground.height(xy.x(), xy.y()) + 0.6 * radius), radius,
-                       0.25, true});
+      parts.push_back(
+          {Eigen::Vector3d(xy.x(), xy.y(), geo.ground.height(xy.x(), xy.y()) + 0.6 * radius), radius, 0.25, true});
     }
     if (ok) {
       geo.spheres.insert(geo.spheres.end(), parts.begin(), parts.end());
@@ -355,8 +355,8 @@ void placeRealismObjects(SimConfig& cfg, const Trajectory& traj, uint64_t seed, 
   const Eigen::Vector3d car_half(2.25, 0.9, 0.75), person_half(0.25, 0.2, 0.875);
 
   // path_s(k) gives the mover's arc length at key k (NaN: absent); heading_flip: faces against the path.
-  auto addMover = [&](const Eigen::Vector3d& half, double refl, const std::vector<double>& offsets,
-                      auto&& path_s, bool heading_flip) {
+  auto addMover = [&](const Eigen::Vector3d& half, double refl, const std::vector<double>& offsets, auto&& path_s,
+                      bool heading_flip) {
     for (const double lateral : offsets) {
       Mover m;
       m.half_m = half;
@@ -415,14 +415,16 @@ void placeRealismObjects(SimConfig& cfg, const Trajectory& traj, uint64_t seed, 
   const double v_on = 5.0 + 5.0 * rng.uniform();
   for (int i = 0; i < r.cars_oncoming; ++i) {
     const double s0 = span * (i + 0.2 + 0.6 * rng.uniform()) / std::max(1, r.cars_oncoming);
-    addMover(car_half, 0.7, lanes, [&, s0](int k) { return s0 - v_on * k * kDt; }, true);
+    addMover(
+        car_half, 0.7, lanes, [&, s0](int k) { return s0 - v_on * k * kDt; }, true);
   }
   // Pedestrians walking along the sidewalks beyond the curbs.
   for (int i = 0; i < r.pedestrians; ++i) {
     const double s0 = span * rng.uniform(), dir = drawSign(rng), v = 1.1 + 0.5 * rng.uniform();
     const double side = drawSign(rng), off = r.curb_offset_m + 1.2 + 0.8 * (rng.uniform() - 0.5);
-    addMover(person_half, 0.4, {side * off, side * (off + 1.0), side * (off - 0.5), side * (off + 2.0)},
-             [&, s0, dir, v](int k) { return s0 + dir * v * k * kDt; }, dir < 0);
+    addMover(
+        person_half, 0.4, {side * off, side * (off + 1.0), side * (off - 0.5), side * (off + 2.0)},
+        [&, s0, dir, v](int k) { return s0 + dir * v * k * kDt; }, dir < 0);
   }
 }
 

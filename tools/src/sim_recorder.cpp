@@ -62,8 +62,9 @@ std::string rmcSentence(int64_t t_ns, const Eigen::Vector3d& p, double speed_mps
 
 void writeTransform(std::ofstream& f, const char* name, const Eigen::Isometry3d& T) {
   const Eigen::Quaterniond q(T.linear());
-  f << fmt::format("  {}: {{translation: [{:.6f}, {:.6f}, {:.6f}], rotation_xyzw: [{:.9f}, {:.9f}, {:.9f}, {:.9f}]}}\n",
-                   name, T.translation().x(), T.translation().y(), T.translation().z(), q.x(), q.y(), q.z(), q.w());
+  f << fmt::format(
+      "  {}: {{translation: [{:.6f}, {:.6f}, {:.6f}], rotation_xyzw: [{:.9f}, {:.9f}, {:.9f}, {:.9f}]}}\n", name,
+      T.translation().x(), T.translation().y(), T.translation().z(), q.x(), q.y(), q.z(), q.w());
 }
 
 // The true calibration beside what the manifest tells, so that a user can see the errors.
@@ -76,8 +77,8 @@ void writeSimTruth(const std::filesystem::path& path, const SimConfig& w, const 
   f << "true:\n";
   writeTransform(f, "T_imu_lidar", w.lidar.T_imu_lidar);
   writeTransform(f, "T_imu_wheel", w.wheel.T_imu_wheel);
-  f << fmt::format("  track_width_m: {:.6f}\n  diameter_left_m: {:.6f}\n  diameter_right_m: {:.6f}\n", w.wheel.track_width_m,
-                   2.0 * rl, 2.0 * rr);
+  f << fmt::format("  track_width_m: {:.6f}\n  diameter_left_m: {:.6f}\n  diameter_right_m: {:.6f}\n",
+                   w.wheel.track_width_m, 2.0 * rl, 2.0 * rr);
   f << fmt::format("  imu_clock_offset_ns: {}  # IMU stamps = true time + this\n", d.imu_clock_offset_ns);
   f << "written:\n";
   writeTransform(f, "T_imu_lidar", d.T_imu_lidar_written);
@@ -153,9 +154,10 @@ SimStats runSimulation(const SimConfig& cfg, const SimOptions& opt) {
   // The hard world (if any): draws per seed, the vehicle riding on the rough ground, objects along the road.
   SimConfig world = cfg;
   RealismDraw draw = drawRealism(world, opt.seed);
-  const Trajectory traj(world.trajectory,
-                        world.realism.enabled ? rideGround(world.geometry.ground, world.realism) : world.geometry.ground,
-                        opt.duration_s);
+  const Trajectory traj(
+      world.trajectory,
+      world.realism.enabled ? rideGround(world.geometry.ground, world.realism) : world.geometry.ground,
+      opt.duration_s);
   placeRealismObjects(world, traj, opt.seed, draw);
   Scene scene(world.geometry);
   scene.setMovers(draw.movers);
@@ -283,7 +285,7 @@ SimStats runSimulation(const SimConfig& cfg, const SimOptions& opt) {
   m.lidar.model.erase(std::remove(m.lidar.model.begin(), m.lidar.model.end(), '-'), m.lidar.model.end());
   m.lidar.return_mode = world.lidar.mode == velodyne::ReturnMode::Dual   ? "dual"
                         : world.lidar.mode == velodyne::ReturnMode::Last ? "last"
-                                                                       : "strongest";
+                                                                         : "strongest";
   m.lidar.rpm = world.lidar.rpm;
   m.lidar.T_imu_lidar = draw.T_imu_lidar_written;  // the calibration as told (hard world: slightly wrong)
   m.imu.port = kImuPort;

@@ -43,7 +43,8 @@ double Ground::height(double x, double y) const {
     const double dx = x - h.center.x(), dy = y - h.center.y();
     z += h.height_m * std::exp(-(dx * dx + dy * dy) / (2.0 * h.sigma_m * h.sigma_m));
   }
-  for (const RoughWave& w : waves) z += w.amplitude_m * std::sin(w.k_radpm.x() * x + w.k_radpm.y() * y + w.phase_rad);
+  for (const RoughWave& w : waves)
+    z += w.amplitude_m * std::sin(w.k_radpm.x() * x + w.k_radpm.y() * y + w.phase_rad);
   return z;
 }
 
@@ -210,7 +211,8 @@ std::optional<Hit> intersectGround(const Ground& g, const Eigen::Vector3d& o, co
     // Steeper than any wave: the height above the ground falls monotonically, one root in the band.
     // Bound of the waves' slope along this ray (tighter than the isotropic one: more rays take the fast path).
     double wave_rate = 0.0;
-    for (const RoughWave& w : g.waves) wave_rate += std::abs(w.amplitude_m * (w.k_radpm.x() * d.x() + w.k_radpm.y() * d.y()));
+    for (const RoughWave& w : g.waves)
+      wave_rate += std::abs(w.amplitude_m * (w.k_radpm.x() * d.x() + w.k_radpm.y() * d.y()));
     const double dxy = std::hypot(d.x(), d.y());
     std::optional<double> t;
     if (rate + wave_rate < 0.0) {
@@ -218,7 +220,8 @@ std::optional<Hit> intersectGround(const Ground& g, const Eigen::Vector3d& o, co
       double a = t_a, b = t_b, tt = std::clamp(f0 / -rate, t_a, t_b);
       for (int k = 0; k < 20; ++k) {
         const double x = o.x() + tt * d.x(), y = o.y() + tt * d.y();
-        double z = g.z0_m + g.slope.x() * x + g.slope.y() * y, slope_along = g.slope.x() * d.x() + g.slope.y() * d.y();
+        double z = g.z0_m + g.slope.x() * x + g.slope.y() * y,
+               slope_along = g.slope.x() * d.x() + g.slope.y() * d.y();
         for (const RoughWave& w : g.waves) {
           const double th = w.k_radpm.x() * x + w.k_radpm.y() * y + w.phase_rad;
           z += w.amplitude_m * std::sin(th);

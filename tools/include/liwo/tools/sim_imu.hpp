@@ -51,8 +51,8 @@ class ImuSimulator {
   struct Tone {
     double omega_radps, phase_rad, amplitude;
   };
-  static constexpr int kTones = 5;                // per axis
-  std::vector<Tone> acc_tones_, gyro_tones_;      // 3 x kTones each, axis-major
+  static constexpr int kTones = 5;            // per axis
+  std::vector<Tone> acc_tones_, gyro_tones_;  // 3 x kTones each, axis-major
 };
 
 }  // namespace liwo::sim

@@ -20,9 +20,9 @@ struct LidarSimConfig {
   double rpm = 600.0;
   double max_range_m = 100.0;
   double min_range_m = 0.8;
-  double range_noise_m = 0.02;     // 1-sigma
-  double dropout_prob = 0.01;      // a return lost at random
-  double foliage_pass_prob = 0.4;  // a tree crown lets the beam through to a second surface
+  double range_noise_m = 0.02;       // 1-sigma
+  double dropout_prob = 0.01;        // a return lost at random
+  double foliage_pass_prob = 0.4;    // a tree crown lets the beam through to a second surface
   double foliage_free_path_m = 0.0;  // > 0: a crown returns from an exponential depth inside it (hard world)
   double outlier_prob = 0.0;         // a return replaced by a random range in front of the hit (dust, rain)
   Eigen::Isometry3d T_imu_lidar = Eigen::Isometry3d::Identity();

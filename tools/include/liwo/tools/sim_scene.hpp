@@ -141,9 +141,9 @@ class Scene {
   double cell_m_;
   Eigen::Vector2d origin_ = Eigen::Vector2d::Zero();  // corner of cell (0, 0)
   int nx_ = 0, ny_ = 0;
-  std::vector<uint32_t> cell_begin_;  // CSR layout: cell i holds items_[cell_begin_[i] .. cell_begin_[i+1])
-  std::vector<uint32_t> items_;       // primitive id: boxes, then cylinders, then spheres
-  std::vector<uint32_t> stamp_;       // per primitive: last ray that tested it
+  std::vector<uint32_t> cell_begin_;     // CSR layout: cell i holds items_[cell_begin_[i] .. cell_begin_[i+1])
+  std::vector<uint32_t> items_;          // primitive id: boxes, then cylinders, then spheres
+  std::vector<uint32_t> stamp_;          // per primitive: last ray that tested it
   std::vector<Eigen::Vector2d> box_cs_;  // per box: cos and sin of its yaw
   uint32_t ray_id_ = 0;
   // Hilly ground: an upper bound of the height per cell, so a ray skips the cells it passes above.
