@@ -72,23 +72,28 @@ class Footprints {
     for (size_t i = from_box; i < g.boxes.size(); ++i) {
       const Box& b = g.boxes[i];
       if (standsOnGround(g.ground, b.center.head<2>(), b.center.z() - b.half_m.z()))
-        insert({b.center.head<2>(), b.half_m.x(), b.half_m.y(), std::cos(b.yaw_rad), std::sin(b.yaw_rad), false});
+        insert({b.center.head<2>(), b.half_m.x(), b.half_m.y(), std::cos(b.yaw_rad), std::sin(b.yaw_rad), false,
+                tall(g, b.center.head<2>(), b.center.z() + b.half_m.z())});
     }
     for (; cyl_ < g.cylinders.size(); ++cyl_) {
       const Cylinder& c = g.cylinders[cyl_];
-      if (standsOnGround(g.ground, c.center, c.z_min_m)) insert({c.center, c.radius_m, 0, 1, 0, true});
+      if (standsOnGround(g.ground, c.center, c.z_min_m))
+        insert({c.center, c.radius_m, 0, 1, 0, true, tall(g, c.center, c.z_max_m)});
     }
     for (; sph_ < g.spheres.size(); ++sph_) {
       const Sphere& s = g.spheres[sph_];
       if (standsOnGround(g.ground, s.center.head<2>(), s.center.z() - s.radius_m))
-        insert({s.center.head<2>(), s.radius_m, 0, 1, 0, true});
+        insert({s.center.head<2>(), s.radius_m, 0, 1, 0, true,
+                tall(g, s.center.head<2>(), s.center.z() + s.radius_m)});
     }
   }
-  double clearance(const Eigen::Vector2d& xy) const {
+  // tall_only: only what hides the view (taller than 1 m; not curbs).
+  double clearance(const Eigen::Vector2d& xy, bool tall_only = false) const {
     const auto it = cells_.find(key(cellOf(xy.x()), cellOf(xy.y())));
     double d = kReach;
     if (it == cells_.end()) return d;
-    for (const uint32_t i : it->second) d = std::min(d, distance(fps_[i], xy));
+    for (const uint32_t i : it->second)
+      if (!tall_only || fps_[i].tall) d = std::min(d, distance(fps_[i], xy));
     return std::max(d, 0.0);
   }
 
@@ -97,7 +102,11 @@ class Footprints {
     Eigen::Vector2d c;
     double hx, hy, cos_yaw, sin_yaw;
     bool round;  // a circle of radius hx
+    bool tall;
   };
+  static bool tall(const SceneGeometry& g, const Eigen::Vector2d& xy, double z_top) {
+    return z_top - g.ground.height(xy.x(), xy.y()) > 1.0;
+  }
   static double distance(const Fp& f, const Eigen::Vector2d& xy) {
     const Eigen::Vector2d rel = xy - f.c;
     if (f.round) return rel.norm() - f.hx;
@@ -302,6 +311,13 @@ void placeRealismObjects(SimConfig& cfg, const Trajectory& traj, uint64_t seed, 
   }
 
   Footprints standing(geo);
+  // Whether the straight line from the path out to `lateral` crosses nothing standing (no curb or pedestrian
+  // behind a tunnel wall or a parked car).
+  auto inView = [&](double s, double lateral) {
+    for (double l = 0.5; l < std::abs(lateral) - 0.3; l += 0.25)
+      if (standing.clearance(beside(s, std::copysign(l, lateral)).head<2>(), true) <= 0.0) return false;
+    return true;
+  };
   // 1. Curbs along both road edges, where nothing stands and the road does not pass nearer.
   if (r.curb_height_m > 0.0) {
     std::vector<Box> curbs;
@@ -310,7 +326,9 @@ void placeRealismObjects(SimConfig& cfg, const Trajectory& traj, uint64_t seed, 
       for (const double side : {-1.0, 1.0}) {
         const Eigen::Vector3d p = beside(s, side * (r.curb_offset_m + 0.5 * kCurbWidth));
         const Eigen::Vector2d xy = p.head<2>();
-        if (standing.clearance(xy) < 0.9 || roadDistance(xy) < r.curb_offset_m) continue;
+        if (standing.clearance(xy) < 0.9 || roadDistance(xy) < r.curb_offset_m ||
+            !inView(s, side * r.curb_offset_m))
+          continue;
         const double z = geo.ground.height(xy.x(), xy.y());
         Box c;
         c.center = Eigen::Vector3d(xy.x(), xy.y(), z + 0.5 * (r.curb_height_m - kBelow));
@@ -335,7 +353,8 @@ void placeRealismObjects(SimConfig& cfg, const Trajectory& traj, uint64_t seed, 
     bool ok = true;
     for (int k = 0; k < count && ok; ++k) {
       const Eigen::Vector2d xy = beside(s + 0.8 * radius * k, side * off).head<2>();
-      ok = standing.clearance(xy) > radius + 0.2 && roadDistance(xy) > r.curb_offset_m + 1.0 + radius;
+      ok = standing.clearance(xy) > radius + 0.2 && roadDistance(xy) > r.curb_offset_m + 1.0 + radius &&
+           inView(s + 0.8 * radius * k, side * (off - radius));
       parts.push_back(
           {Eigen::Vector3d(xy.x(), xy.y(), geo.ground.height(xy.x(), xy.y()) + 0.6 * radius), radius, 0.25, true});
     }
@@ -376,6 +395,7 @@ void placeRealismObjects(SimConfig& cfg, const Trajectory& traj, uint64_t seed, 
         if (k % 2 == 0)  // footprint as three circles along its length, checked every 0.1 s
           for (const double f : {-1.0, 0.0, 1.0})
             if (standing.clearance(p.head<2>() + f * (half.x() - half.y()) * fwd) < half.y() + 0.1) free = false;
+        if (k % 20 == 0 && !inView(s, lateral - std::copysign(half.y(), lateral))) free = false;  // every 1 s
         m.poses[static_cast<size_t>(k)] = {p.x(), p.y(), geo.ground.height(p.x(), p.y()) + half.z(), yaw, true};
         any = true;
       }
