@@ -350,9 +350,13 @@ void Scene::buildGroundGrid() {
   g_slope_.resize(g_max_.size());
   // Over a 3x3 lattice per cell: max height and slope, plus what the slope (resp. curvature) bound allows at
   // the farthest distance (0.36 cell) of any point of the cell from the lattice.
+  // Bounds of the smooth part only; the waves add their amplitude to the height bound here and their slope
+  // along each ray in castGround (a tight bound: their curvature would loosen the cell bounds a lot).
+  Ground smooth = g;
+  smooth.waves.clear();
+  const double rough = g.roughAmplitude();
   double curvature = 0.0;
   for (const Hill& h : g.hills) curvature += std::abs(h.height_m) / (h.sigma_m * h.sigma_m);
-  for (const RoughWave& w : g.waves) curvature += std::abs(w.amplitude_m) * w.k_radpm.squaredNorm();
   const double reach = 0.36 * g_cell_m_;
   for (int y = 0; y < g_ny_; ++y)
     for (int x = 0; x < g_nx_; ++x) {
@@ -361,12 +365,12 @@ void Scene::buildGroundGrid() {
         for (int i = 0; i < 3; ++i) {
           const double px = g_origin_.x() + (x + 0.5 * i) * g_cell_m_,
                        py = g_origin_.y() + (y + 0.5 * j) * g_cell_m_;
-          m = std::max(m, g.height(px, py));
-          sl = std::max(sl, g.gradient(px, py).norm());
+          m = std::max(m, smooth.height(px, py));
+          sl = std::max(sl, smooth.gradient(px, py).norm());
         }
-      const double slope = std::min(g.maxSlope(), sl + curvature * reach);
+      const double slope = std::min(smooth.maxSlope(), sl + curvature * reach);
       g_slope_[static_cast<size_t>(y) * g_nx_ + x] = static_cast<float>(slope * 1.01 + 1e-4);
-      g_max_[static_cast<size_t>(y) * g_nx_ + x] = static_cast<float>(m + slope * reach + 0.01);
+      g_max_[static_cast<size_t>(y) * g_nx_ + x] = static_cast<float>(m + slope * reach + 0.01 + rough);
     }
 }
 
@@ -383,6 +387,12 @@ std::optional<Hit> Scene::castGround(const Eigen::Vector3d& o, const Eigen::Vect
     const Eigen::Vector2d gr = g.gradient(o.x() + t * d.x(), o.y() + t * d.y());
     return makeHit(t, Eigen::Vector3d(-gr.x(), -gr.y(), 1.0).normalized(), d, g.reflectivity);
   };
+  // The waves' slope along this ray, per unit of horizontal distance (added to the cells' smooth bound).
+  const double dxy = std::hypot(d.x(), d.y());
+  double wave_slope = 0.0;
+  for (const RoughWave& w : g.waves)
+    wave_slope += std::abs(w.amplitude_m * (w.k_radpm.x() * d.x() + w.k_radpm.y() * d.y()));
+  wave_slope = dxy > 1e-12 ? wave_slope / dxy * 1.01 : g.maxSlope();
   int cx = cx0, cy = cy0;
   const int sx = d.x() > 0 ? 1 : -1, sy = d.y() > 0 ? 1 : -1;
   const double dtx = std::abs(d.x()) < 1e-15 ? kInf : g_cell_m_ / std::abs(d.x());
@@ -395,7 +405,7 @@ std::optional<Hit> Scene::castGround(const Eigen::Vector3d& o, const Eigen::Vect
     const double z_low = o.z() + std::min(t_in * d.z(), t_out * d.z());
     const size_t cell = static_cast<size_t>(cy) * g_nx_ + cx;
     if (z_low <= g_max_[cell]) {  // the ray may touch the ground in this cell
-      if (const auto t = marchGround(g, o, d, t_in, t_out, g_slope_[cell])) return hitAt(*t);
+      if (const auto t = marchGround(g, o, d, t_in, t_out, g_slope_[cell] + wave_slope)) return hitAt(*t);
     }
     t_in = t_out;
     if (t_out >= t_max) break;
