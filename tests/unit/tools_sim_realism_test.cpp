@@ -26,6 +26,18 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// Removes this process's recordings when the tests end.
+struct RemoveRecordings : ::testing::Environment {
+  void TearDown() override {
+    const std::string prefix = "liwo_sim_realism_test_" + std::to_string(::getpid());
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(fs::temp_directory_path(), ec))
+      if (e.path().filename().string().rfind(prefix, 0) == 0) fs::remove_all(e.path(), ec);
+  }
+};
+[[maybe_unused]] ::testing::Environment* const kRemoveRecordings =
+    ::testing::AddGlobalTestEnvironment(new RemoveRecordings);
+
 // The hard world of a scene as runSimulation builds it.
 struct HardWorld {
   SimConfig cfg;
@@ -333,7 +345,8 @@ TEST(SimRealism, LidarNoiseDropoutsAndOutliers) {
   EXPECT_NEAR(stddev(good), 0.025, 0.006);
 }
 
-fs::path simulateHard(const std::string& scene, uint64_t seed, double duration, const std::string& tag) {
+fs::path simulateHard(const std::string& scene, uint64_t seed, double duration, const std::string& tag,
+                      bool lidar = false) {
   const fs::path dir = fs::temp_directory_path() / ("liwo_sim_realism_test_" + std::to_string(::getpid()) + tag);
   fs::remove_all(dir);
   SimOptions o;
@@ -341,10 +354,30 @@ fs::path simulateHard(const std::string& scene, uint64_t seed, double duration, 
   o.duration_s = duration;
   o.out_dir = dir;
   o.dbc_path = test::sourceDir() / "config/dbc/liwo_wheel.dbc";
-  o.lidar = false;
+  o.lidar = lidar;
   o.generator = "test";
   runSimulation(loadScene(scene, true), o);
   return dir;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+// The hard world is drawn from the seed: the same seed gives the same bytes, another seed other bytes.
+TEST(SimRealism, SameSeedSameHardWorld) {
+  const fs::path a = simulateHard("urban_loop", 3, 1.5, "_same_a", true);
+  const fs::path b = simulateHard("urban_loop", 3, 1.5, "_same_b", true);
+  const fs::path c = simulateHard("urban_loop", 4, 1.5, "_same_c", true);
+  for (const char* f : {"lidar_imu.pcap", "wheels.log", "manifest.yaml", "ground_truth.tum", "sim_truth.yaml"}) {
+    EXPECT_GT(slurp(a / f).size(), 100u) << f;
+    EXPECT_TRUE(slurp(a / f) == slurp(b / f)) << f;
+  }
+  EXPECT_FALSE(slurp(a / "lidar_imu.pcap") == slurp(c / "lidar_imu.pcap"));
+  EXPECT_FALSE(slurp(a / "manifest.yaml") == slurp(c / "manifest.yaml"));
 }
 
 // 6. The manifest's calibration is off the truth by what was drawn; sim_truth.yaml tells both.
