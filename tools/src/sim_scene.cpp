@@ -3,11 +3,32 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 namespace liwo::sim {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// The root of f bracketed by f(a) > 0 >= f(b): Illinois-style false position to 0.2 mm (a tenth of the range
+// resolution).
+template <class F>
+double refineRoot(const F& f, double a, double fa, double b, double fb) {
+  for (int k = 0; k < 40 && b - a > 2e-4; ++k) {
+    const double m = b - fb * (b - a) / (fb - fa);
+    const double fm = f(m);
+    if (fm > 0.0) {
+      a = m;
+      fa = fm;
+      fb *= 0.5;
+    } else {
+      b = m;
+      fb = fm;
+      fa *= 0.5;
+    }
+  }
+  return 0.5 * (a + b);
+}
 
 Hit makeHit(double t, Eigen::Vector3d n, const Eigen::Vector3d& d, double refl, bool foliage = false) {
   if (n.dot(d) > 0) n = -n;
@@ -22,6 +43,8 @@ double Ground::height(double x, double y) const {
     const double dx = x - h.center.x(), dy = y - h.center.y();
     z += h.height_m * std::exp(-(dx * dx + dy * dy) / (2.0 * h.sigma_m * h.sigma_m));
   }
+  for (const RoughWave& w : waves)
+    z += w.amplitude_m * std::sin(w.k_radpm.x() * x + w.k_radpm.y() * y + w.phase_rad);
   return z;
 }
 
@@ -32,6 +55,8 @@ Eigen::Vector2d Ground::gradient(double x, double y) const {
     const double e = h.height_m * std::exp(-(dx * dx + dy * dy) / (2.0 * s2));
     g += Eigen::Vector2d(-dx / s2 * e, -dy / s2 * e);
   }
+  for (const RoughWave& w : waves)
+    g += w.amplitude_m * std::cos(w.k_radpm.x() * x + w.k_radpm.y() * y + w.phase_rad) * w.k_radpm;
   return g;
 }
 
@@ -44,6 +69,12 @@ Eigen::Matrix2d Ground::hessian(double x, double y) const {
     H(1, 1) += (dy * dy / s2 - 1.0) / s2 * e;
     H(0, 1) += dx * dy / (s2 * s2) * e;
   }
+  for (const RoughWave& w : waves) {
+    const double a = -w.amplitude_m * std::sin(w.k_radpm.x() * x + w.k_radpm.y() * y + w.phase_rad);
+    H(0, 0) += a * w.k_radpm.x() * w.k_radpm.x();
+    H(1, 1) += a * w.k_radpm.y() * w.k_radpm.y();
+    H(0, 1) += a * w.k_radpm.x() * w.k_radpm.y();
+  }
   H(1, 0) = H(0, 1);
   return H;
 }
@@ -51,12 +82,41 @@ Eigen::Matrix2d Ground::hessian(double x, double y) const {
 double Ground::maxSlope() const {
   double g = slope.norm();
   for (const Hill& h : hills) g += std::abs(h.height_m) / h.sigma_m * std::exp(-0.5);  // max of |∇ gaussian|
+  for (const RoughWave& w : waves) g += std::abs(w.amplitude_m) * w.k_radpm.norm();
   return g;
+}
+
+double Ground::roughAmplitude() const {
+  double a = 0.0;
+  for (const RoughWave& w : waves) a += std::abs(w.amplitude_m);
+  return a;
+}
+
+std::optional<Box> Mover::at(double t_s) const {
+  const double u = (t_s - t0_s) / dt_s;
+  if (poses.empty() || u < 0.0 || u > static_cast<double>(poses.size() - 1)) return std::nullopt;
+  const size_t last = poses.size() - 1;
+  const size_t i = std::min(static_cast<size_t>(u), last == 0 ? 0 : last - 1);
+  const MoverPose& a = poses[i];
+  const MoverPose& b = poses[std::min(i + 1, poses.size() - 1)];
+  if (!a.present || !b.present) return std::nullopt;
+  const double f = std::clamp(u - static_cast<double>(i), 0.0, 1.0);
+  const double dyaw = std::remainder(b.yaw_rad - a.yaw_rad, 2.0 * std::numbers::pi);
+  Box box;
+  box.center = Eigen::Vector3d(a.x + f * (b.x - a.x), a.y + f * (b.y - a.y), a.z + f * (b.z - a.z));
+  box.half_m = half_m;
+  box.yaw_rad = a.yaw_rad + f * dyaw;
+  box.reflectivity = reflectivity;
+  return box;
 }
 
 std::optional<Hit> intersectBox(const Box& b, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min,
                                 double t_max) {
-  const double c = std::cos(b.yaw_rad), s = std::sin(b.yaw_rad);
+  return intersectBoxCS(b, std::cos(b.yaw_rad), std::sin(b.yaw_rad), o, d, t_min, t_max);
+}
+
+std::optional<Hit> intersectBoxCS(const Box& b, double c, double s, const Eigen::Vector3d& o,
+                                  const Eigen::Vector3d& d, double t_min, double t_max) {
   const Eigen::Vector3d rel = o - b.center;
   const Eigen::Vector3d lo(c * rel.x() + s * rel.y(), -s * rel.x() + c * rel.y(), rel.z());
   const Eigen::Vector3d ld(c * d.x() + s * d.y(), -s * d.x() + c * d.y(), d.z());
@@ -123,7 +183,9 @@ std::optional<Hit> intersectSphere(const Sphere& s, const Eigen::Vector3d& o, co
   if (disc < 0) return std::nullopt;
   const double t = -bh - std::sqrt(disc);
   if (t <= t_min || t >= t_max) return std::nullopt;
-  return makeHit(t, (oc + t * d) / s.radius_m, d, s.reflectivity, s.foliage);
+  Hit h = makeHit(t, (oc + t * d) / s.radius_m, d, s.reflectivity, s.foliage);
+  h.chord_m = 2.0 * std::sqrt(disc);
+  return h;
 }
 
 std::optional<Hit> intersectGround(const Ground& g, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
@@ -134,6 +196,52 @@ std::optional<Hit> intersectGround(const Ground& g, const Eigen::Vector3d& o, co
     const Eigen::Vector2d gr = g.gradient(o.x() + t * d.x(), o.y() + t * d.y());
     return Eigen::Vector3d(-gr.x(), -gr.y(), 1.0).normalized();
   };
+  if (g.hills.empty() && !g.waves.empty()) {  // a rough plane: march only where the ray is inside the rough band
+    const double A = g.roughAmplitude() + 1e-6;
+    const double f0 = o.z() - (g.z0_m + g.slope.x() * o.x() + g.slope.y() * o.y());  // above the smooth plane
+    const double rate = d.z() - g.slope.x() * d.x() - g.slope.y() * d.y();
+    double t_a = std::max(t_min, 0.0), t_b = t_max;
+    if (rate < 0.0) {
+      t_a = std::max(t_a, (f0 - A) / -rate);
+      t_b = std::min(t_b, (f0 + A) / -rate);
+    } else if (f0 > A) {
+      return std::nullopt;
+    }
+    if (t_a >= t_b) return std::nullopt;
+    // Steeper than any wave: the height above the ground falls monotonically, one root in the band.
+    // Bound of the waves' slope along this ray (tighter than the isotropic one: more rays take the fast path).
+    double wave_rate = 0.0;
+    for (const RoughWave& w : g.waves)
+      wave_rate += std::abs(w.amplitude_m * (w.k_radpm.x() * d.x() + w.k_radpm.y() * d.y()));
+    const double dxy = std::hypot(d.x(), d.y());
+    std::optional<double> t;
+    if (rate + wave_rate < 0.0) {
+      // Safeguarded Newton from the smooth plane's hit (f is nearly linear: two or three steps).
+      double a = t_a, b = t_b, tt = std::clamp(f0 / -rate, t_a, t_b);
+      for (int k = 0; k < 20; ++k) {
+        const double x = o.x() + tt * d.x(), y = o.y() + tt * d.y();
+        double z = g.z0_m + g.slope.x() * x + g.slope.y() * y,
+               slope_along = g.slope.x() * d.x() + g.slope.y() * d.y();
+        for (const RoughWave& w : g.waves) {
+          const double th = w.k_radpm.x() * x + w.k_radpm.y() * y + w.phase_rad;
+          z += w.amplitude_m * std::sin(th);
+          slope_along += w.amplitude_m * std::cos(th) * (w.k_radpm.x() * d.x() + w.k_radpm.y() * d.y());
+        }
+        const double fz = o.z() + tt * d.z() - z;
+        if (std::abs(fz) < 2e-5) break;  // 0.02 mm below or above the surface
+        (fz > 0.0 ? a : b) = tt;
+        double next = tt - fz / (d.z() - slope_along);
+        if (!(next > a && next < b)) next = 0.5 * (a + b);
+        tt = next;
+      }
+      if (tt < t_max && f(tt) <= 2e-5 && (tt > t_a || f(t_a) <= 2e-5)) t = tt;
+    } else {
+      const double along = std::abs(g.slope.x() * d.x() + g.slope.y() * d.y()) + wave_rate;
+      t = marchGround(g, o, d, t_a, t_b, dxy > 1e-12 ? along / dxy : -1.0);
+    }
+    if (!t || *t <= t_min || *t >= t_max) return std::nullopt;
+    return makeHit(*t, normalAt(*t), d, g.reflectivity);
+  }
   if (g.hills.empty()) {  // a plane: closed form
     const double f0 = f(0.0);
     const double rate = d.z() - g.slope.x() * d.x() - g.slope.y() * d.y();
@@ -159,23 +267,7 @@ std::optional<double> marchGround(const Ground& g, const Eigen::Vector3d& o, con
     const double step = std::max(ft / L, 0.05 + 0.002 * t);
     const double t_next = std::min(t + step, t_b);
     const double f_next = f(t_next);
-    if (f_next <= 0.0) {
-      double a = t, fa = ft, b = t_next, fb = f_next;  // Illinois-style false position
-      for (int k = 0; k < 40 && b - a > 2e-4; ++k) {   // 0.2 mm: a tenth of the range resolution
-        const double m = b - fb * (b - a) / (fb - fa);
-        const double fm = f(m);
-        if (fm > 0.0) {
-          a = m;
-          fa = fm;
-          fb *= 0.5;
-        } else {
-          b = m;
-          fb = fm;
-          fa *= 0.5;
-        }
-      }
-      return 0.5 * (a + b);
-    }
+    if (f_next <= 0.0) return refineRoot(f, t, ft, t_next, f_next);
     t = t_next;
     ft = f_next;
   }
@@ -197,6 +289,7 @@ Scene::Scene(SceneGeometry geometry, double cell_m) : geo_(std::move(geometry)),
     bounds.emplace_back(s.center.x() - s.radius_m, s.center.y() - s.radius_m, s.center.x() + s.radius_m,
                         s.center.y() + s.radius_m);
   stamp_.assign(bounds.size(), 0);
+  for (const Box& b : geo_.boxes) box_cs_.emplace_back(std::cos(b.yaw_rad), std::sin(b.yaw_rad));
   buildGroundGrid();
   if (bounds.empty()) return;
   Eigen::Vector2d lo(kInf, kInf), hi(-kInf, -kInf);
@@ -257,6 +350,11 @@ void Scene::buildGroundGrid() {
   g_slope_.resize(g_max_.size());
   // Over a 3x3 lattice per cell: max height and slope, plus what the slope (resp. curvature) bound allows at
   // the farthest distance (0.36 cell) of any point of the cell from the lattice.
+  // Bounds of the smooth part only; the waves add their amplitude to the height bound here and their slope
+  // along each ray in castGround (a tight bound: their curvature would loosen the cell bounds a lot).
+  Ground smooth = g;
+  smooth.waves.clear();
+  const double rough = g.roughAmplitude();
   double curvature = 0.0;
   for (const Hill& h : g.hills) curvature += std::abs(h.height_m) / (h.sigma_m * h.sigma_m);
   const double reach = 0.36 * g_cell_m_;
@@ -267,12 +365,12 @@ void Scene::buildGroundGrid() {
         for (int i = 0; i < 3; ++i) {
           const double px = g_origin_.x() + (x + 0.5 * i) * g_cell_m_,
                        py = g_origin_.y() + (y + 0.5 * j) * g_cell_m_;
-          m = std::max(m, g.height(px, py));
-          sl = std::max(sl, g.gradient(px, py).norm());
+          m = std::max(m, smooth.height(px, py));
+          sl = std::max(sl, smooth.gradient(px, py).norm());
         }
-      const double slope = std::min(g.maxSlope(), sl + curvature * reach);
+      const double slope = std::min(smooth.maxSlope(), sl + curvature * reach);
       g_slope_[static_cast<size_t>(y) * g_nx_ + x] = static_cast<float>(slope * 1.01 + 1e-4);
-      g_max_[static_cast<size_t>(y) * g_nx_ + x] = static_cast<float>(m + slope * reach + 0.01);
+      g_max_[static_cast<size_t>(y) * g_nx_ + x] = static_cast<float>(m + slope * reach + 0.01 + rough);
     }
 }
 
@@ -289,6 +387,12 @@ std::optional<Hit> Scene::castGround(const Eigen::Vector3d& o, const Eigen::Vect
     const Eigen::Vector2d gr = g.gradient(o.x() + t * d.x(), o.y() + t * d.y());
     return makeHit(t, Eigen::Vector3d(-gr.x(), -gr.y(), 1.0).normalized(), d, g.reflectivity);
   };
+  // The waves' slope along this ray, per unit of horizontal distance (added to the cells' smooth bound).
+  const double dxy = std::hypot(d.x(), d.y());
+  double wave_slope = 0.0;
+  for (const RoughWave& w : g.waves)
+    wave_slope += std::abs(w.amplitude_m * (w.k_radpm.x() * d.x() + w.k_radpm.y() * d.y()));
+  wave_slope = dxy > 1e-12 ? wave_slope / dxy * 1.01 : g.maxSlope();
   int cx = cx0, cy = cy0;
   const int sx = d.x() > 0 ? 1 : -1, sy = d.y() > 0 ? 1 : -1;
   const double dtx = std::abs(d.x()) < 1e-15 ? kInf : g_cell_m_ / std::abs(d.x());
@@ -301,7 +405,7 @@ std::optional<Hit> Scene::castGround(const Eigen::Vector3d& o, const Eigen::Vect
     const double z_low = o.z() + std::min(t_in * d.z(), t_out * d.z());
     const size_t cell = static_cast<size_t>(cy) * g_nx_ + cx;
     if (z_low <= g_max_[cell]) {  // the ray may touch the ground in this cell
-      if (const auto t = marchGround(g, o, d, t_in, t_out, g_slope_[cell])) return hitAt(*t);
+      if (const auto t = marchGround(g, o, d, t_in, t_out, g_slope_[cell] + wave_slope)) return hitAt(*t);
     }
     t_in = t_out;
     if (t_out >= t_max) break;
@@ -330,7 +434,7 @@ void Scene::testCell(int cx, int cy, const Eigen::Vector3d& o, const Eigen::Vect
     stamp_[id] = ray_id_;
     std::optional<Hit> h;
     if (id < nb)
-      h = intersectBox(geo_.boxes[id], o, d, t_min, t_best);
+      h = intersectBoxCS(geo_.boxes[id], box_cs_[id].x(), box_cs_[id].y(), o, d, t_min, t_best);
     else if (id < nb + nc)
       h = intersectCylinder(geo_.cylinders[id - nb], o, d, t_min, t_best);
     else
@@ -342,9 +446,33 @@ void Scene::testCell(int cx, int cy, const Eigen::Vector3d& o, const Eigen::Vect
   }
 }
 
+void Scene::setMovers(std::vector<Mover> movers) {
+  movers_ = std::move(movers);
+  mover_t_s_ = -1e300;
+  setTime(0.0);
+}
+
+void Scene::setTime(double t_s) {
+  // Within 20 us (the lasers of one firing sequence) a mover moves < 0.3 mm: keep its pose.
+  if (movers_.empty() || std::abs(t_s - mover_t_s_) < 20e-6) return;
+  mover_t_s_ = t_s;
+  mover_now_.clear();
+  for (const Mover& m : movers_)
+    if (auto b = m.at(t_s)) mover_now_.push_back(*b);
+}
+
 std::optional<Hit> Scene::cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_min, double t_max) {
   std::optional<Hit> best = castGround(o, d, t_min, t_max);
   double t_best = best ? best->range_m : t_max;
+  for (const Box& b : mover_now_) {  // few: a bounding-sphere test, then the slabs
+    const Eigen::Vector3d oc = b.center - o;
+    const double along = oc.dot(d), r2 = b.half_m.squaredNorm();
+    if (along < -std::sqrt(r2) || (oc - along * d).squaredNorm() > r2) continue;
+    if (auto h = intersectBox(b, o, d, t_min, t_best)) {
+      t_best = h->range_m;
+      best = h;
+    }
+  }
   if (items_.empty()) return best;
   if (++ray_id_ == 0) {  // stamp wrap-around: clear once every 2^32 rays
     std::fill(stamp_.begin(), stamp_.end(), 0);
