@@ -81,7 +81,7 @@ struct Outcome {
   double ate_m = -1.0, ate_max_m = -1.0;
   size_t unmatched = 0;
   size_t published = 0, refused_after_tracking = 0;
-  size_t not_published_after_tracking = 0;  // accepted, but ending before dead-reckoned odometry already out
+  size_t not_published_after_tracking = 0;  // rejected:behind_dead_reckoning: ended before dead-reckoned odometry
   bool clean_stop = false;
   std::string logs;  // tails for failure messages
 };
@@ -146,7 +146,7 @@ Outcome runCase(const Case& c, const fs::path& rec) {
     if (r.rows[i].published()) {
       first_published = std::min(first_published, i);
       ++out.published;
-    } else if (i > first_published && r.rows[i].outcome == "rejected:not_published") {
+    } else if (i > first_published && r.rows[i].outcome == "rejected:behind_dead_reckoning") {
       ++out.not_published_after_tracking;
     } else if (i > first_published) {
       ++out.refused_after_tracking;
