@@ -411,8 +411,8 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
       lm.add(&ws.points, nullptr, {LmBlock::kPb, LmBlock::kQb, LmBlock::kPe, LmBlock::kQe});
     }
     if (inertial) {
-      addInertialWheelTerms(ws.inertial_terms, b, e, last_end_, preint, wheelAt(wheel, b.t_ns), wheelAt(wheel, e.t_ns),
-                            terms_mode, inertial_cfg);
+      addInertialWheelTerms(ws.inertial_terms, b, e, last_end_, preint, wheelAt(wheel, b.t_ns),
+                            wheelAt(wheel, e.t_ns), terms_mode, inertial_cfg);
       if (!preint) {  // nothing constrains the end velocity and biases: hold them
         lm.setConstant(LmBlock::kVe);
         lm.setConstant(LmBlock::kBae);
@@ -532,8 +532,8 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     const bool lidar_ok = rep.residuals >= lc.min_residuals &&
                           rep.degeneracy_min_eigenvalue >= cfg_.solver.degenerate_min_eigenvalue;
     if (lidar_ok && !slip.slipping && terms_mode == Mode::kLiwo) {
-      obs = wheelCalibrationObservation(last_end_, res.state.end, *preint, wheel_.span(), cfg_.inertial.track_width_m,
-                                        cfg_.preintegration.max_wheel_gap_ns);
+      obs = wheelCalibrationObservation(last_end_, res.state.end, *preint, wheel_.span(),
+                                        cfg_.inertial.track_width_m, cfg_.preintegration.max_wheel_gap_ns);
     }
     wheel_cal_.update(obs);
   }

@@ -14,9 +14,10 @@ Eigen::Vector2d predictWheelObservation(const WheelScale& x, const WheelCalibrat
 }
 
 WheelCalibration::WheelCalibration(const WheelCalibrationConfig& cfg) : cfg_(cfg) {
-  P_ = Eigen::Vector3d(cfg.prior_sigma_scale * cfg.prior_sigma_scale, cfg.prior_sigma_scale * cfg.prior_sigma_scale,
-                       cfg.prior_sigma_track * cfg.prior_sigma_track)
-           .asDiagonal();
+  P_ =
+      Eigen::Vector3d(cfg.prior_sigma_scale * cfg.prior_sigma_scale, cfg.prior_sigma_scale * cfg.prior_sigma_scale,
+                      cfg.prior_sigma_track * cfg.prior_sigma_track)
+          .asDiagonal();
 }
 
 bool WheelCalibration::converged() const {
@@ -59,9 +60,9 @@ void WheelCalibration::correct(const WheelCalibrationObservation& w) {
   Eigen::Matrix<double, 2, 3> H;
   const Eigen::Vector2d h = predictWheelObservation(scale_, w, &H);
   const Eigen::Vector2d nu = Eigen::Vector2d(w.travel_m, w.yaw_rad) - h;
-  const Eigen::Matrix2d Rn =
-      Eigen::Vector2d(cfg_.displacement_sigma_m * cfg_.displacement_sigma_m, cfg_.yaw_sigma_rad * cfg_.yaw_sigma_rad)
-          .asDiagonal();
+  const Eigen::Matrix2d Rn = Eigen::Vector2d(cfg_.displacement_sigma_m * cfg_.displacement_sigma_m,
+                                             cfg_.yaw_sigma_rad * cfg_.yaw_sigma_rad)
+                                 .asDiagonal();
   const Eigen::Matrix2d S = H * P_ * H.transpose() + Rn;
   const Eigen::Matrix2d S_inv = S.inverse();
   if (!S_inv.allFinite() || nu.dot(S_inv * nu) > cfg_.gate_sigmas * cfg_.gate_sigmas) {

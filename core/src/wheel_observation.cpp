@@ -14,11 +14,13 @@ WheelCalibrationObservation wheelCalibrationObservation(const NavState& prev_end
   WheelCalibrationObservation obs;
   obs.t_ns = preint.tEndNs();
   obs.track_width_m = track_width_m;
-  const std::optional<Eigen::Vector2d> lr = wheelTravelM(raw_wheel, preint.tBeginNs(), preint.tEndNs(), max_gap_ns);
+  const std::optional<Eigen::Vector2d> lr =
+      wheelTravelM(raw_wheel, preint.tBeginNs(), preint.tEndNs(), max_gap_ns);
   if (!lr || !preint.stats().valid) return obs;
   const Eigen::Isometry3d& T_ok = preint.T_imu_wheel();
   obs.yaw_rad = T_ok.linear().col(2).dot(so3::logQ(preint.delta().correctedGamma(end.bg)));
-  const Eigen::Vector3d d_w = (end.p + end.q * T_ok.translation()) - (prev_end.p + prev_end.q * T_ok.translation());
+  const Eigen::Vector3d d_w =
+      (end.p + end.q * T_ok.translation()) - (prev_end.p + prev_end.q * T_ok.translation());
   const Eigen::Vector3d d_k = T_ok.linear().transpose() * (prev_end.q.conjugate() * d_w);
   const double half = 0.5 * obs.yaw_rad;  // a turn of psi shortens the chord to the arc times sinc(psi / 2)
   const double sinc = std::abs(half) > 1e-6 ? std::sin(half) / half : 1.0;

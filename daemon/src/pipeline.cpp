@@ -273,6 +273,8 @@ void Pipeline::finishSweep(StageStamps& st, const PublishItem& item, SweepWithhe
       st.optimised_ns = st.preprocessed_ns + r.associate_ns + r.solve_ns;
       st.map_updated_ns = st.optimised_ns + r.map_update_ns;
       degeneracy_ = r.degeneracy_min_eigenvalue;
+      wheel_scale_ = {r.wheel_scale_left, r.wheel_scale_right, r.wheel_track_scale};
+      wheel_calibration_converged_ = r.wheel_calibration_converged;
     }
   }
   // Every refusal is decided and counted here, once: the CSV row, sweeps_rejected and the status's reasons agree.
@@ -449,6 +451,10 @@ StatusReport Pipeline::makeReport(int64_t /*now_ns*/, double period_s) {
     stage_ms_[i].reset();
   }
   r.degeneracy_min_eigenvalue = degeneracy_;
+  r.wheel_scale_left = wheel_scale_[0];
+  r.wheel_scale_right = wheel_scale_[1];
+  r.wheel_track_scale = wheel_scale_[2];
+  r.wheel_calibration_converged = wheel_calibration_converged_;
   r.sweeps_rejected = c.sweeps_rejected;
   for (size_t i = 1; i < rejected_by_reason_.size(); ++i)
     if (rejected_by_reason_[i] > 0)

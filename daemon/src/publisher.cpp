@@ -151,6 +151,10 @@ bool Publisher::publishStatus(const StatusReport& r) {
   msg.late_inputs = r.late_inputs;
   msg.poses_published = r.poses_published;
   msg.message = const_cast<char*>(r.message.c_str());
+  msg.wheel_scale_left = r.wheel_scale_left;
+  msg.wheel_scale_right = r.wheel_scale_right;
+  msg.wheel_track_scale = r.wheel_track_scale;
+  msg.wheel_calibration_converged = r.wheel_calibration_converged;
   return dds_write(status_writer_, &msg) == DDS_RETCODE_OK;
 }
 

@@ -33,6 +33,9 @@ std::string statusLine(const StatusReport& r) {
   if (r.sweeps_rejected > 0) line += fmt::format(", rejected {}", r.sweeps_rejected);
   if (r.imu_overflows + r.wheel_overflows > 0)
     line += fmt::format(", QUEUE OVERFLOW imu {} wheel {}", r.imu_overflows, r.wheel_overflows);
+  if (r.mode == Mode::kLiwo)
+    line += fmt::format(", wheel scale {:.4f}/{:.4f}{}", r.wheel_scale_left, r.wheel_scale_right,
+                        r.wheel_calibration_converged ? " (converged)" : "");
   if (!r.message.empty()) line += ", " + r.message;
   return line;
 }

@@ -178,6 +178,10 @@ TEST_F(DaemonDdsTest, LateStatusReaderGetsTheLastReport) {
   r.last.outcome = SweepOutcome::kLateInputs;
   r.stages = {{"end_to_end", 20.0, 45.0}, {"cpu", 8.0, 12.5}};
   r.degeneracy_min_eigenvalue = 42.5;
+  r.wheel_scale_left = 1.013;
+  r.wheel_scale_right = 0.992;
+  r.wheel_track_scale = 1.004;
+  r.wheel_calibration_converged = true;
   r.sweeps_rejected = 3;
   r.rejections = {{"too_few_points", 2}, {"solver_failure", 1}};
   r.late_inputs = 4;
@@ -219,6 +223,10 @@ TEST_F(DaemonDdsTest, LateStatusReaderGetsTheLastReport) {
         EXPECT_STREQ(m.stages._buffer[1].name, "cpu");
         EXPECT_DOUBLE_EQ(m.stages._buffer[1].p99_ms, 12.5);
         EXPECT_DOUBLE_EQ(m.degeneracy_min_eigenvalue, 42.5);
+        EXPECT_DOUBLE_EQ(m.wheel_scale_left, 1.013);
+        EXPECT_DOUBLE_EQ(m.wheel_scale_right, 0.992);
+        EXPECT_DOUBLE_EQ(m.wheel_track_scale, 1.004);
+        EXPECT_TRUE(m.wheel_calibration_converged);
         EXPECT_EQ(m.sweeps_rejected, 3u);
         ASSERT_EQ(m.rejections._length, 2u);
         EXPECT_STREQ(m.rejections._buffer[0].reason, "too_few_points");

@@ -65,6 +65,7 @@ ceres::Solver::Summary solvePerturbed(Sweep& s, Mode mode, bool with_wheel, Stat
 
 TEST(InertialTerms, LiwoConvergesToTruthFromPerturbedStart) {
   Sweep s;
+  s.cfg.use_yaw_rate = true;  // off by default (inertial_terms.hpp), still a term that must be right
   StateBlocks b, e;
   InertialTermsReport rep;
   const ceres::Solver::Summary sum = solvePerturbed(s, Mode::kLiwo, true, b, e, rep);

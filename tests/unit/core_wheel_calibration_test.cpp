@@ -16,11 +16,13 @@ constexpr double kTrackM = 1.6;
 // One 0.1 s sweep of a car at speed_mps turning at yaw_rate_radps, seen by wheels whose configured diameters are
 // off by `truth` (raw speed = true speed / scale), with the solution's travel and the gyro's yaw noisy.
 WheelCalibrationObservation sweepOf(const WheelScale& truth, double speed_mps, double yaw_rate_radps, int64_t t_ns,
-                                    std::mt19937& rng, double travel_noise_m = 0.01, double yaw_noise_rad = 0.002) {
+                                    std::mt19937& rng, double travel_noise_m = 0.01,
+                                    double yaw_noise_rad = 0.002) {
   std::normal_distribution<double> n(0.0, 1.0);
   const double dt = 0.1;
   const double true_track = kTrackM / truth.track;
-  const double v_l = speed_mps - 0.5 * yaw_rate_radps * true_track, v_r = speed_mps + 0.5 * yaw_rate_radps * true_track;
+  const double v_l = speed_mps - 0.5 * yaw_rate_radps * true_track,
+               v_r = speed_mps + 0.5 * yaw_rate_radps * true_track;
   WheelCalibrationObservation o;
   o.t_ns = t_ns;
   o.left_int_m = v_l * dt / truth.left;
@@ -93,7 +95,8 @@ TEST(CoreWheelCalibration, StandstillAndInvalidSweepsChangeNothingButTheUncertai
   WheelCalibrationObservation still = sweepOf({1, 1, 1}, 0.0, 0.0, 1'000'000'000, rng);
   EXPECT_FALSE(cal.update(still));
   // Nine moving sweeps, then an invalid one: the window is discarded, never half-used.
-  for (int i = 0; i < 9; ++i) EXPECT_TRUE(cal.update(sweepOf({0.9, 0.9, 1}, 8.0, 0.0, 2'000'000'000 + i * 100'000'000LL, rng)));
+  for (int i = 0; i < 9; ++i)
+    EXPECT_TRUE(cal.update(sweepOf({0.9, 0.9, 1}, 8.0, 0.0, 2'000'000'000 + i * 100'000'000LL, rng)));
   WheelCalibrationObservation invalid = sweepOf({0.9, 0.9, 1}, 8.0, 0.0, 3'000'000'000, rng);
   invalid.valid = false;
   EXPECT_FALSE(cal.update(invalid));
@@ -118,7 +121,8 @@ TEST(CoreWheelCalibration, ASlipIsRefusedAndDoesNotMoveTheConvergedScale) {
   WheelCalibration cal;
   std::mt19937 rng(5);
   int64_t t = 0;
-  for (int i = 0; i < 300; ++i, t += 100'000'000) cal.update(sweepOf(truth, 8.0, i % 100 > 80 ? 0.3 : 0.0, t, rng));
+  for (int i = 0; i < 300; ++i, t += 100'000'000)
+    cal.update(sweepOf(truth, 8.0, i % 100 > 80 ? 0.3 : 0.0, t, rng));
   const WheelScale before = cal.scale();
   // Wheel spin: both wheels report 30 % more than the car travels, for 1 s.
   for (int i = 0; i < 10; ++i, t += 100'000'000) {

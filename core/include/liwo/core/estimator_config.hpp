@@ -77,7 +77,7 @@ struct EstimatorConfig {
   StaticInitConfig static_init;
   PreintegrationConfig preintegration;  // .noise: every IMU and wheel noise figure (copied into inertial.noise)
   InertialTermsConfig inertial;
-  WheelSlipConfig wheel_slip;  // liwo: drop the wheel terms while the wheel disagrees with IMU/LiDAR
+  WheelSlipConfig wheel_slip;                // liwo: drop the wheel terms while the wheel disagrees with IMU/LiDAR
   WheelCalibrationConfig wheel_calibration;  // liwo: wheel scale per side and track, estimated online
 };
 

@@ -28,7 +28,10 @@ struct InertialTermsConfig {
   ImuWheelNoise noise;              // wheel observation sigmas (IMU noise lives in the preint)
   double track_width_m = 1.5;       // rear-wheel track, for the yaw-rate residual
   bool wheel_non_holonomic = true;  // lateral/vertical wheel velocity = 0 rows
-  bool use_yaw_rate = true;
+  // The wheel yaw-rate rows, off by default: a left/right scale mismatch of 0.1 % reads as 5 mrad/s of yaw rate at
+  // 8 m/s, and a wrong track scales every turn; the rows push that into the gyro bias, which the LiDAR observes
+  // better anyway. Measured on the suite with 2 % wrong diameters (docs/estimator-math.md).
+  bool use_yaw_rate = false;
   double imu_huber_chi = 0.0;              // Huber threshold on ||whitened IMU block||; 0 = plain least squares
   double wheel_huber_sigmas = 3.0;         // Huber threshold on the wheel residuals, in sigmas; 0 = none
   double repropagate_ba_threshold = 0.1;   // m/s^2: beyond this re-integrate instead of first-order correction

@@ -2,14 +2,15 @@
 // Online wheel calibration (issue #18): the true rear-wheel speeds are s_l v_l and s_r v_r (v_* the configured
 // diameters' speeds) and the true track is B / c (B the configured one). The state x = [s_l, s_r, c] is a slow
 // random walk with a prior N(1, sigma^2) per element, estimated by a Kalman filter from each sweep's solution:
-//   forward travel of the wheel-frame origin   D   = (s_l L + s_r R) / 2       (LiDAR + IMU solution)
+//   forward travel of the wheel-frame origin   D   = (s_l L + s_r R) / 2       (solved end states, map-anchored)
 //   turn about the wheel z axis                Psi = c (s_r R - s_l L) / B     (gyro, at the solved bias)
-// with L, R the integrals of v_l, v_r over the sweep, summed over a window of consecutive sweeps before each update:
-// pulse quantisation and the solution's error do not grow with the window while the signal does. Observability: driving straight (L = R) D gives s_l + s_r
-// and Psi = 0 gives s_r - s_l; a turn (R != L) then separates c. At a standstill nothing is observed, and in a
-// LiDAR-degenerate sweep or while the wheel slips the update is skipped (the solution then follows the wheels and
-// says nothing about their scale). Slip and scale are told apart by size and persistence: an innovation beyond
-// gate_sigmas (a slip, a skid) is refused, a small lasting one moves the scale. docs/estimator-math.md.
+// with L, R the integrals of v_l, v_r over the sweep, summed over a window of consecutive sweeps before each
+// update: pulse quantisation and the solution's error do not grow with the window while the signal does.
+// Observability: driving straight (L = R) D gives s_l + s_r and Psi = 0 gives s_r - s_l; a turn (R != L) then
+// separates c. At a standstill nothing is observed, and in a LiDAR-degenerate sweep or while the wheel slips the
+// update is skipped (the solution then follows the wheels and says nothing about their scale). Slip and scale are
+// told apart by size and persistence: an innovation beyond gate_sigmas (a slip, a skid) is refused, a small
+// lasting one moves the scale. docs/estimator-math.md.
 #include <Eigen/Core>
 #include <cstdint>
 
@@ -18,17 +19,17 @@
 namespace liwo {
 
 struct WheelCalibrationConfig {
-  bool enabled = true;                  // false: the configured diameters and track are trusted as they are
-  double prior_sigma_scale = 0.02;      // s_l, s_r: 2 % (tyre pressure, load, wear)
-  double prior_sigma_track = 0.03;      // c: 3 %
-  double random_walk_per_sqrt_s = 2e-5; // slow drift of each element (tyre warm-up), per sqrt(second)
-  int window_sweeps = 10;               // consecutive usable sweeps summed into one update
-  double displacement_sigma_m = 0.03;   // a window's D: the map registration at both ends, a tick at each end
-  double yaw_sigma_rad = 0.01;          // a window's Psi: a tick per wheel over the track, plus gyro white noise
-  double gate_sigmas = 4.0;             // refuse a window's innovation beyond this (slip, skid, a bad sweep)
-  double min_travel_m = 0.05;           // per sweep: slower says too little about the scale (ends a window)
-  double converged_sigma = 0.002;       // both scales' sigmas below this and ...
-  double converged_sigma_track = 0.005; // ... the track's below this: converged (status, logs)
+  bool enabled = true;                   // false: the configured diameters and track are trusted as they are
+  double prior_sigma_scale = 0.02;       // s_l, s_r: 2 % (tyre pressure, load, wear)
+  double prior_sigma_track = 0.03;       // c: 3 %
+  double random_walk_per_sqrt_s = 2e-5;  // slow drift of each element (tyre warm-up), per sqrt(second)
+  int window_sweeps = 10;                // consecutive usable sweeps summed into one update
+  double displacement_sigma_m = 0.03;    // a window's D: the map registration at both ends, a tick at each end
+  double yaw_sigma_rad = 0.01;           // a window's Psi: a tick per wheel over the track, plus gyro white noise
+  double gate_sigmas = 4.0;              // refuse a window's innovation beyond this (slip, skid, a bad sweep)
+  double min_travel_m = 0.05;            // per sweep: slower says too little about the scale (ends a window)
+  double converged_sigma = 0.002;        // both scales' sigmas below this and ...
+  double converged_sigma_track = 0.005;  // ... the track's below this: converged (status, logs)
 };
 
 struct WheelScale {
@@ -39,7 +40,7 @@ struct WheelScale {
 // What one sweep gives the filter; valid = false skips the update (the prediction still runs).
 struct WheelCalibrationObservation {
   int64_t t_ns = 0;
-  double travel_m = 0.0;       // D: solved forward travel of the wheel-frame origin over the sweep
+  double travel_m = 0.0;       // D: travel of the wheel-frame origin, previous sweep end to this one's
   double yaw_rad = 0.0;        // Psi: gyro turn about the wheel z axis over the same interval
   double left_int_m = 0.0;     // L = integral of the raw (configured-diameter) left speed
   double right_int_m = 0.0;    // R

@@ -239,6 +239,8 @@ class Pipeline {
   std::array<uint64_t, 8> rejected_by_reason_{};                    // indexed by SweepRejectReason
   std::array<uint64_t, kSweepWithheldCount> withheld_by_reason_{};  // indexed by SweepWithheld
   double degeneracy_ = 0.0;
+  std::array<double, 3> wheel_scale_{1.0, 1.0, 1.0};  // liwo: the core's wheel calibration (left, right, track)
+  bool wheel_calibration_converged_ = false;
   EstimatorState state_ = EstimatorState::kInitialising;
   std::string estimator_message_;
   StageStamps last_;

@@ -104,6 +104,10 @@ struct StatusReport {
   StageStamps last;
   std::vector<StagePercentiles> stages;    // over the last report period
   double degeneracy_min_eigenvalue = 0.0;  // of the last accepted sweep (SweepReport)
+  // liwo: the online wheel calibration after the last accepted sweep (SweepReport::wheel_scale_*): speed scale per
+  // side, track factor (true track = configured / factor), and whether it has converged.
+  double wheel_scale_left = 1.0, wheel_scale_right = 1.0, wheel_track_scale = 1.0;
+  bool wheel_calibration_converged = false;
   uint64_t sweeps_rejected = 0;
   std::vector<RejectionCount> rejections;  // non-zero reasons only
   uint64_t late_inputs = 0;                // sweeps processed without IMU/wheel coverage after sync.max_wait_ms
