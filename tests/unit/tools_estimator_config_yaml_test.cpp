@@ -48,6 +48,26 @@ TEST(EstimatorConfigYaml, ParsesValuesAndUnits) {
   EXPECT_DOUBLE_EQ(n.wheel_speed_sigma_mps, ImuWheelNoise{}.wheel_speed_sigma_mps);  // untouched
 }
 
+TEST(EstimatorConfigYaml, ParsesWheelCalibrationInertialTermsAndWheelNoise) {
+  const EstimatorConfig c = parseEstimatorConfig(
+      "wheel_calibration: {enabled: false, prior_sigma_scale: 0.01, window_sweeps: 20, gate_sigmas: 5}\n"
+      "inertial: {use_yaw_rate: true, wheel_non_holonomic: false, wheel_huber_sigmas: 2.5}\n"
+      "noise: {wheel_speed_sigma_mps: 0.2, wheel_speed_noise_density: 0.04, wheel_yaw_rate_sigma_radps: 0.03}\n",
+      "t.yaml");
+  EXPECT_FALSE(c.wheel_calibration.enabled);
+  EXPECT_DOUBLE_EQ(c.wheel_calibration.prior_sigma_scale, 0.01);
+  EXPECT_EQ(c.wheel_calibration.window_sweeps, 20);
+  EXPECT_DOUBLE_EQ(c.wheel_calibration.gate_sigmas, 5.0);
+  EXPECT_TRUE(c.inertial.use_yaw_rate);
+  EXPECT_FALSE(c.inertial.wheel_non_holonomic);
+  EXPECT_DOUBLE_EQ(c.inertial.wheel_huber_sigmas, 2.5);
+  EXPECT_DOUBLE_EQ(c.preintegration.noise.wheel_speed_sigma_mps, 0.2);
+  EXPECT_DOUBLE_EQ(c.preintegration.noise.wheel_speed_noise_density, 0.04);
+  EXPECT_DOUBLE_EQ(c.preintegration.noise.wheel_yaw_rate_sigma_radps, 0.03);
+  EXPECT_THROW(parseEstimatorConfig("wheel_calibration: {window_sweeps: 0}", "t.yaml"), std::exception);
+  EXPECT_THROW(parseEstimatorConfig("inertial: {use_yaw_rate: maybe}", "t.yaml"), std::exception);
+}
+
 TEST(EstimatorConfigYaml, ErrorsNameTheKey) {
   EXPECT_NE(errorOf("lidar: {huber_m: -1}").find("t.yaml: lidar.huber_m: must be > 0"), std::string::npos);
   EXPECT_NE(errorOf("lidr: {huber_m: 1}").find("lidr: unknown key"), std::string::npos);

@@ -20,6 +20,7 @@
 #include "liwo/tools/sim_realism.hpp"
 #include "liwo/tools/sim_recorder.hpp"
 #include "test_data.hpp"
+#include "tools_sim_test_util.hpp"
 
 namespace liwo::sim {
 namespace {
@@ -177,33 +178,7 @@ TEST(SimRealism, CurbsReliefAndBushesArePlaced) {
 TEST(SimRealism, HardGridMatchesBruteForce) {
   for (const std::string name : {"urban_loop", "hills", "parking_lot"}) {
     const HardWorld w = buildHard(name, 4, 20.0);
-    const SceneGeometry& g = w.cfg.geometry;
-    Scene scene(g);
-    Rng rng(9);
-    int hits = 0;
-    for (int i = 0; i < 1500; ++i) {
-      const double x = w.cfg.trajectory.start_xy.x() + 80 * (rng.uniform() - 0.5);
-      const double y = w.cfg.trajectory.start_xy.y() + 80 * (rng.uniform() - 0.5);
-      const Eigen::Vector3d o(x, y, g.ground.height(x, y) + 1.8);
-      const double az = 2 * M_PI * rng.uniform(), el = (rng.uniform() * 40.0 - 25.0) * M_PI / 180.0;
-      const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
-      double best = 100.0;
-      if (auto h = intersectGround(g.ground, o, d, 0, best)) best = h->range_m;
-      for (const auto& b : g.boxes)
-        if (auto h = intersectBox(b, o, d, 0, best)) best = h->range_m;
-      for (const auto& c : g.cylinders)
-        if (auto h = intersectCylinder(c, o, d, 0, best)) best = h->range_m;
-      for (const auto& s : g.spheres)
-        if (auto h = intersectSphere(s, o, d, 0, best)) best = h->range_m;
-      const auto h = scene.cast(o, d, 0, 100.0);
-      if (best >= 100.0) {
-        EXPECT_FALSE(h) << name << " ray " << i;
-      } else {
-        ASSERT_TRUE(h) << name << " ray " << i;
-        EXPECT_NEAR(h->range_m, best, 1e-3) << name << " ray " << i;
-        ++hits;
-      }
-    }
+    const int hits = testutil::compareWithBruteForce(w.cfg, name, 1500, 9);
     EXPECT_GT(hits, 300) << name;
   }
 }
@@ -360,12 +335,7 @@ fs::path simulateHard(const std::string& scene, uint64_t seed, double duration, 
   return dir;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using testutil::slurp;
 
 // The hard world is drawn from the seed: the same seed gives the same bytes, another seed other bytes.
 TEST(SimRealism, SameSeedSameHardWorld) {

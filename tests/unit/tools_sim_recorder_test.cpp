@@ -20,6 +20,7 @@
 #include "liwo/tools/sim_recorder.hpp"
 #include "liwo/tools/trajectory.hpp"
 #include "test_data.hpp"
+#include "tools_sim_test_util.hpp"
 
 namespace liwo::sim {
 namespace {
@@ -59,12 +60,7 @@ fs::path simulate(const std::string& scene, uint64_t seed, double duration, cons
   return dir;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+using testutil::slurp;
 
 TEST(SimRecorder, SameSeedSameBytes) {
   const fs::path a = simulate("urban_loop", 5, 6.0, "a", true);

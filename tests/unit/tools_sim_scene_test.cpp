@@ -9,6 +9,7 @@
 #include "liwo/tools/sim_random.hpp"
 #include "liwo/tools/sim_scene.hpp"
 #include "test_data.hpp"
+#include "tools_sim_test_util.hpp"
 
 namespace liwo::sim {
 namespace {
@@ -95,35 +96,7 @@ TEST(SimScene, GroundPlaneAndHills) {
 
 // The grid (and its ground bounds) must give exactly what testing every primitive gives.
 void compareWithBruteForce(const std::string& scene_name, int rays) {
-  const SimConfig cfg = loadScene(scene_name);
-  Scene scene(cfg.geometry);
-  const SceneGeometry& g = cfg.geometry;
-  Rng rng(7);
-  int hits = 0;
-  for (int i = 0; i < rays; ++i) {
-    const double x = cfg.trajectory.start_xy.x() + 80 * (rng.uniform() - 0.5);
-    const double y = cfg.trajectory.start_xy.y() + 80 * (rng.uniform() - 0.5);
-    const Eigen::Vector3d o(x, y, g.ground.height(x, y) + 1.8);
-    const double az = 2 * M_PI * rng.uniform(), el = (rng.uniform() * 40.0 - 25.0) * M_PI / 180.0;
-    const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
-    double best = 100.0;
-    if (auto h = intersectGround(g.ground, o, d, 0, best)) best = h->range_m;
-    for (const auto& b : g.boxes)
-      if (auto h = intersectBox(b, o, d, 0, best)) best = h->range_m;
-    for (const auto& c : g.cylinders)
-      if (auto h = intersectCylinder(c, o, d, 0, best)) best = h->range_m;
-    for (const auto& s : g.spheres)
-      if (auto h = intersectSphere(s, o, d, 0, best)) best = h->range_m;
-    const auto h = scene.cast(o, d, 0, 100.0);
-    if (best >= 100.0) {
-      EXPECT_FALSE(h) << scene_name << " ray " << i;
-    } else {
-      ASSERT_TRUE(h) << scene_name << " ray " << i;
-      EXPECT_NEAR(h->range_m, best, 1e-3) << scene_name << " ray " << i;
-      ++hits;
-    }
-  }
-  EXPECT_GT(hits, rays / 4) << scene_name;
+  EXPECT_GT(testutil::compareWithBruteForce(loadScene(scene_name), scene_name, rays, 7), rays / 4) << scene_name;
 }
 
 TEST(SimScene, GridMatchesBruteForce) {

@@ -191,6 +191,7 @@ EstimatorConfig parseEstimatorConfig(const std::string& yaml_text, const std::st
        {"wheel_calibration", section({{"enabled", B(wc.enabled)},
                                       {"prior_sigma_scale", D(wc.prior_sigma_scale, 0, 1, false)},
                                       {"prior_sigma_track", D(wc.prior_sigma_track, 0, 1, false)},
+                 {"window_sweeps", I(wc.window_sweeps, 1, 1000)},
                                       {"random_walk_per_sqrt_s", D(wc.random_walk_per_sqrt_s, 0, 1, false)},
                                       {"displacement_sigma_m", D(wc.displacement_sigma_m, 1e-6, kBig)},
                                       {"yaw_sigma_rad", D(wc.yaw_sigma_rad, 1e-6, kBig)},
