@@ -100,7 +100,7 @@ TEST(SimRealism, GroundIsRoughAtTheCentimetreLevel) {
   }
   EXPECT_GT(hi - lo, 0.015) << "the ground should vary by cm";
   const double e = 1e-5;
-  for (const Eigen::Vector2d p : {Eigen::Vector2d(3.3, 1.7), Eigen::Vector2d(40.1, -2.2)}) {
+  for (const Eigen::Vector2d& p : {Eigen::Vector2d(3.3, 1.7), Eigen::Vector2d(40.1, -2.2)}) {
     const Eigen::Vector2d gr = g.gradient(p.x(), p.y());
     EXPECT_NEAR(gr.x(), (g.height(p.x() + e, p.y()) - g.height(p.x() - e, p.y())) / (2 * e), 1e-6);
     EXPECT_NEAR(gr.y(), (g.height(p.x(), p.y() + e) - g.height(p.x(), p.y() - e)) / (2 * e), 1e-6);
