@@ -532,7 +532,7 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     const bool lidar_ok = rep.residuals >= lc.min_residuals &&
                           rep.degeneracy_min_eigenvalue >= cfg_.solver.degenerate_min_eigenvalue;
     if (lidar_ok && !slip.slipping && terms_mode == Mode::kLiwo) {
-      obs = wheelCalibrationObservation(last_end_, res.state.end, *preint, wheel_.span(),
+      obs = wheelCalibrationObservation(last_end_, res.state.end, *preint, yaw.gyro_yaw_rad, wheel_.span(),
                                         cfg_.inertial.track_width_m, cfg_.preintegration.max_wheel_gap_ns);
     }
     wheel_cal_.update(obs);

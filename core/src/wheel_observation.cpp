@@ -2,13 +2,12 @@
 
 #include <cmath>
 
-#include "liwo/core/so3.hpp"
 #include "liwo/core/wheel_slip.hpp"
 
 namespace liwo {
 
 WheelCalibrationObservation wheelCalibrationObservation(const NavState& prev_end, const NavState& end,
-                                                        const Preintegration& preint,
+                                                        const Preintegration& preint, double gyro_yaw_rad,
                                                         std::span<const WheelSample> raw_wheel,
                                                         double track_width_m, int64_t max_gap_ns) {
   WheelCalibrationObservation obs;
@@ -18,7 +17,7 @@ WheelCalibrationObservation wheelCalibrationObservation(const NavState& prev_end
       wheelTravelM(raw_wheel, preint.tBeginNs(), preint.tEndNs(), max_gap_ns);
   if (!lr || !preint.stats().valid) return obs;
   const Eigen::Isometry3d& T_ok = preint.T_imu_wheel();
-  obs.yaw_rad = T_ok.linear().col(2).dot(so3::logQ(preint.delta().correctedGamma(end.bg)));
+  obs.yaw_rad = gyro_yaw_rad;
   const Eigen::Vector3d d_w =
       (end.p + end.q * T_ok.translation()) - (prev_end.p + prev_end.q * T_ok.translation());
   const Eigen::Vector3d d_k = T_ok.linear().transpose() * (prev_end.q.conjugate() * d_w);

@@ -15,10 +15,11 @@
 namespace liwo {
 
 // prev_end and end: states of the IMU frame at preint's window ends. The travel is the chord lengthened to the arc
-// of the turn, in the previous end's wheel frame (negative when reversing); the yaw uses end.bg. valid = false
-// when the raw wheels do not cover the window or the preintegration is not valid.
+// of the turn, in the previous end's wheel frame (negative when reversing). gyro_yaw_rad: the gyro turn about the
+// wheel z axis over the window at end.bg, as the slip test's SweepYaw has it. valid = false when the raw wheels do
+// not cover the window or the preintegration is not valid.
 WheelCalibrationObservation wheelCalibrationObservation(const NavState& prev_end, const NavState& end,
-                                                        const Preintegration& preint,
+                                                        const Preintegration& preint, double gyro_yaw_rad,
                                                         std::span<const WheelSample> raw_wheel,
                                                         double track_width_m, int64_t max_gap_ns);
 
