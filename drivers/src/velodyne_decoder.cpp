@@ -16,6 +16,7 @@ constexpr int kTimestampOffset = 1200;
 constexpr int kReturnModeOffset = 1204;
 constexpr int kProductOffset = 1205;
 constexpr float kMaxBlockGapDeg = 5.f;  // more than this between neighbouring blocks is not rotation
+constexpr float kMinBackwardStepDeg = 355.f;  // a "gap" this large is a small step backwards
 
 uint16_t le16(const uint8_t* p) {
   return static_cast<uint16_t>(p[0] | (p[1] << 8));
@@ -157,9 +158,13 @@ std::optional<PacketSummary> PacketDecoder::decode(std::span<const uint8_t> pack
   std::array<int64_t, kBlocksPerPacket> group_t_ns{};  // from the packet's first firing
   for (int g = 1; g < groups; ++g) {
     group_t_ns[g] = group_t_ns[g - 1] + group_ns;
-    if (!gap_ok[g - 1] && mean_gap > 0.f) {
+    // A step backwards (seen as nearly a full turn) is azimuth noise at a seam of the data, not a skip: timing it
+    // by the rotation would move the rest of the packet a whole rotation later.
+    if (!gap_ok[g - 1] && mean_gap > 0.f && gap_deg[g - 1] < kMinBackwardStepDeg) {
       ++stats_.azimuth_jumps;
       group_t_ns[g] += static_cast<int64_t>((gap_deg[g - 1] - mean_gap) / mean_gap * static_cast<float>(group_ns));
+    } else if (!gap_ok[g - 1]) {
+      ++stats_.azimuth_steps_back;
     }
   }
   for (int g = 0; g < groups; ++g)

@@ -374,4 +374,26 @@ TEST(VelodyneDecoder, FieldOfViewJumpInsidePacketIsTimedByRotation) {
   EXPECT_GT(s->t_last_ns - s->t_first_ns, 40'000'000);
 }
 
+TEST(VelodyneDecoder, SmallStepBackInsidePacketIsNotTimedAsAWholeTurn) {
+  // A seam of re-encoded data: block 6 is 0.3 deg behind block 5. Timed as a field-of-view skip it would be
+  // 359.7 deg (about 100 ms) later; it is the next block, one block period later.
+  PacketEncoder enc(Model::VLP16);
+  Packet p{};
+  for (int s = 0; s < 24; ++s) {
+    FiringSequence seq;
+    seq.azimuth_deg = 10.0 + 0.2 * s - (s >= 12 ? 1.1 : 0.0);
+    seq.range_m.fill(3.f);
+    enc.add(seq, 0, p);
+  }
+  PacketDecoder dec({.model = Model::VLP16});
+  std::vector<liwo::Point> pts;
+  std::vector<PointInfo> infos;
+  const auto s = dec.decode(p, 0, pts, &infos);
+  ASSERT_TRUE(s);
+  EXPECT_EQ(dec.stats().azimuth_jumps, 0u);
+  EXPECT_EQ(dec.stats().azimuth_steps_back, 1u);
+  EXPECT_EQ(s->t_last_ns - s->t_first_ns, 23 * sequencePeriodNs(Model::VLP16));
+  for (size_t i = 1; i < pts.size(); ++i) EXPECT_GE(pts[i].t_ns, pts[i - 1].t_ns) << i;
+}
+
 }  // namespace

@@ -1,7 +1,11 @@
 // KAIST Complex Urban parsers on small fixture files in the published formats, plus garbage-line errors.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <string>
+#include <vector>
 
 #include "liwo/tools/kaist.hpp"
 #include "liwo/tools/line_parser.hpp"
@@ -147,6 +151,79 @@ TEST(KaistGlobalPose, Fixture) {
             std::string::npos);
   EXPECT_NE(errorOf([] { parseGlobalPose("1,1,0,0,0,0,1,0,0,0,0,1,x\n", "g.csv"); }).find("g.csv:1: column 13"),
             std::string::npos);
+}
+
+// A VLP-16 scan as the dataset writes it: firings in order, 16 lasers each, beginning at any azimuth, turning in
+// period_true (99.9..100.1 ms), stamped with its last point.
+struct FiredScan {
+  std::string bytes;
+  std::vector<int64_t> t_true_ns;
+  int64_t stamp_ns = 0;
+};
+FiredScan fireScan(double start_deg, double period_true_ms, bool ring_major = false) {
+  constexpr int64_t kSeqNs = 55'296;
+  const int firings = static_cast<int>(100e6 / kSeqNs);
+  std::vector<std::array<float, 4>> pts;
+  FiredScan out;
+  for (int f = 0; f < firings; ++f)
+    for (int l = 0; l < 16; ++l) {
+      const int64_t t = static_cast<int64_t>(f) * kSeqNs + l * 2'304;
+      const double cw = (start_deg + 360.0 * static_cast<double>(t) / (period_true_ms * 1e6)) * M_PI / 180.0;
+      const double elev = (-15.0 + 2.0 * l) * M_PI / 180.0, r = 10.0 + 0.1 * l;
+      pts.push_back({static_cast<float>(r * std::cos(elev) * std::cos(cw)),
+                     static_cast<float>(-r * std::cos(elev) * std::sin(cw)), static_cast<float>(r * std::sin(elev)),
+                     1.f});
+      out.t_true_ns.push_back(t);
+    }
+  std::vector<std::size_t> order(pts.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  if (ring_major)
+    std::stable_sort(order.begin(), order.end(), [](std::size_t a, std::size_t b) { return a % 16 < b % 16; });
+  std::vector<int64_t> t_sorted;
+  for (std::size_t i : order) {
+    out.bytes.append(reinterpret_cast<const char*>(pts[i].data()), sizeof(float) * 4);
+    t_sorted.push_back(out.t_true_ns[i]);
+  }
+  out.t_true_ns = t_sorted;
+  const int64_t last = *std::max_element(t_sorted.begin(), t_sorted.end());
+  out.stamp_ns = kT0 + last;
+  for (int64_t& t : out.t_true_ns) t += kT0;
+  return out;
+}
+
+TEST(KaistVelodyne, FiringOrderScansAreTimedFromTheirOwnStartWhateverTheAzimuthAndPeriod) {
+  for (const double start : {0.0, 12.9, 187.3, 359.6})
+    for (const double period_ms : {99.9, 100.0, 100.1}) {
+      const FiredScan scan = fireScan(start, period_ms);
+      VelodyneBinInfo info;
+      const Sweep s = parseVelodyneBin(scan.bytes, "scan.bin", scan.stamp_ns, {}, &info);
+      ASSERT_EQ(s.points.size(), scan.t_true_ns.size());
+      EXPECT_TRUE(info.firing_order) << start << " " << period_ms;
+      EXPECT_NEAR(info.turn_deg, 360.0 * 100.0 / period_ms, 0.5);
+      EXPECT_EQ(s.t_end_ns, scan.stamp_ns);
+      double worst_ns = 0.0;
+      for (std::size_t i = 0; i < s.points.size(); ++i)
+        worst_ns = std::max(worst_ns, std::abs(static_cast<double>(s.points[i].t_ns - scan.t_true_ns[i])));
+      // The nominal 100 ms turn against the true one: at most 0.1 % of a rotation, plus float azimuths.
+      EXPECT_LT(worst_ns, 0.11e6) << start << " " << period_ms;
+      EXPECT_LE(s.t_begin_ns, s.points.front().t_ns);
+      EXPECT_GT(s.t_begin_ns, scan.stamp_ns - 100'200'000);
+    }
+}
+
+TEST(KaistVelodyne, ScansNotInFiringOrderFallBackToTheAzimuthFromTheFirstPoint) {
+  const FiredScan scan = fireScan(40.0, 100.0, /*ring_major=*/true);
+  VelodyneBinInfo info;
+  const Sweep s = parseVelodyneBin(scan.bytes, "rings.bin", scan.stamp_ns, {}, &info);
+  EXPECT_FALSE(info.firing_order);
+  EXPECT_GT(info.turn_deg, 390.0);  // sixteen turns, one per ring
+  EXPECT_EQ(s.t_begin_ns, scan.stamp_ns - 100'000'000);
+  // Ring 0 starts the file, so its first point is the reference: everything is about right except within 1 deg
+  // of the start (jitter rule).
+  std::size_t far = 0;
+  for (std::size_t i = 0; i < s.points.size(); ++i)
+    if (std::abs(static_cast<double>(s.points[i].t_ns - scan.t_true_ns[i])) > 0.2e6) ++far;
+  EXPECT_LT(far, s.points.size() / 200);
 }
 
 TEST(KaistVelodyne, PointsGetTimesFromAzimuthWithinTheSweep) {

@@ -1,5 +1,6 @@
 // liwo-sim: simulates a drive through a scene and writes a recording v1 folder (docs/recording.md).
 //   liwo-sim --scene urban_loop --seed 1 --duration 60 --out /tmp/rec
+//   [--rpm 599.82] [--kaist-out DIR [--kaist-first-azimuth DEG]]   (the same drive in the KAIST layout too)
 #include <fmt/format.h>
 
 #include <CLI/CLI.hpp>
@@ -7,6 +8,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "liwo/tools/kaist_writer.hpp"
 #include "liwo/tools/sim_config.hpp"
 #include "liwo/tools/sim_recorder.hpp"
 
@@ -55,6 +57,15 @@ int main(int argc, char** argv) {
                "IMU clock offset and vibration, ...; docs/simulator.md), under the scene's own realism keys");
   app.add_option("--topview", topview, "debug: write a top view PGM of one sweep");
   app.add_option("--topview-time", topview_t, "start time of that sweep (s)");
+  double rpm = 0.0;
+  app.add_option("--rpm", rpm, "LiDAR rotation rate instead of the scene's (a real '600 rpm' turns at 599-601)")
+      ->check(CLI::Range(300.0, 1200.0));
+  std::string kaist_out;
+  double kaist_az = 0.0;
+  app.add_option("--kaist-out", kaist_out,
+                 "also write the drive in the KAIST Complex Urban layout (scans cut every 100 ms) to this folder");
+  app.add_option("--kaist-first-azimuth", kaist_az, "azimuth (deg, clockwise) at which the first KAIST scan starts")
+      ->check(CLI::Range(0.0, 360.0));
   app.add_flag("--list-scenes", list, "print the built-in scene names");
   app.add_option("--print-scene", print_scene, "print a built-in scene's YAML");
   CLI11_PARSE(app, argc, argv);
@@ -71,7 +82,8 @@ int main(int argc, char** argv) {
       std::cerr << "liwo-sim: --scene and --out are required\n" << app.help();
       return 2;
     }
-    const liwo::sim::SimConfig cfg = liwo::sim::loadScene(scene, hard);
+    liwo::sim::SimConfig cfg = liwo::sim::loadScene(scene, hard);
+    if (rpm > 0.0) cfg.lidar.rpm = rpm;
     liwo::sim::SimOptions opt;
     opt.seed = seed;
     opt.duration_s = duration;
@@ -99,6 +111,15 @@ int main(int argc, char** argv) {
         "simulated s)\n",
         cfg.name, duration, out, s.lidar_packets, s.position_packets, s.imu_datagrams, s.wheel_frames, s.gt_poses,
         s.max_horizontal_acc_mps2, s.primitives, s.movers, s.wall_s, s.wall_s / duration);
+    if (!kaist_out.empty()) {
+      liwo::kaist::LayoutWriterOptions ko;
+      ko.first_azimuth_deg = kaist_az;
+      const auto k = liwo::kaist::writeKaistLayout(out, kaist_out, ko);
+      fmt::print("liwo-sim: KAIST layout -> {}: {} scans ({} points) covering {:.2f}..{:.2f} deg, starting at "
+                 "{:.1f} deg first and {:.1f} deg last; {} imu, {} encoder samples, {} poses\n",
+                 kaist_out, k.scans, k.points, k.min_scan_rotation_deg, k.max_scan_rotation_deg,
+                 k.first_scan_start_deg, k.last_scan_start_deg, k.imu_samples, k.encoder_samples, k.poses);
+    }
   } catch (const std::exception& e) {
     std::cerr << "liwo-sim: " << e.what() << "\n";
     return 1;

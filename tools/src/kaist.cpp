@@ -6,6 +6,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstring>
+#include <vector>
 
 #include "liwo/tools/line_parser.hpp"
 
@@ -15,6 +16,18 @@ namespace {
 
 using text::Line;
 using text::ParseError;
+
+constexpr double kFiringSpreadDeg = 5.0;           // points of one firing lie within this of each other
+constexpr std::size_t kMinFiringOrderPoints = 1000;  // fewer points cannot show a rotation
+
+double wrap360Deg(double deg) {
+  deg = std::fmod(deg, 360.0);
+  return deg < 0.0 ? deg + 360.0 : deg;
+}
+double wrap180Deg(double deg) {
+  deg = wrap360Deg(deg);
+  return deg >= 180.0 ? deg - 360.0 : deg;
+}
 
 int64_t intField(const std::string& name, const Line& line, std::size_t k) {
   int64_t v = 0;
@@ -273,7 +286,7 @@ eval::Trajectory toTrajectory(const std::vector<GlobalPose>& poses) {
 }
 
 Sweep parseVelodyneBin(std::string_view bytes, const std::string& name, int64_t stamp_ns,
-                       const VelodyneOptions& opt) {
+                       const VelodyneOptions& opt, VelodyneBinInfo* info) {
   constexpr std::size_t kPointBytes = 16;
   if (bytes.size() % kPointBytes != 0)
     throw ParseError(name, 0,
@@ -287,10 +300,8 @@ Sweep parseVelodyneBin(std::string_view bytes, const std::string& name, int64_t 
   sweep.t_begin_ns = stamp_ns - opt.period_ns;
   const std::size_t n = bytes.size() / kPointBytes;
   sweep.points.reserve(n);
-  constexpr double kTwoPi = 2.0 * M_PI;
-  constexpr double kJitterRad = M_PI / 180.0;
-  bool have_start = false;
-  double start_az = 0.0;
+  std::vector<double> cw_deg;  // clockwise azimuth of each point, [0, 360)
+  cw_deg.reserve(n);
   for (std::size_t i = 0; i < n; ++i) {
     float f[4];
     std::memcpy(f, bytes.data() + i * kPointBytes, sizeof f);  // little-endian host (x86-64, aarch64)
@@ -300,29 +311,56 @@ Sweep parseVelodyneBin(std::string_view bytes, const std::string& name, int64_t 
     p.y = f[1];
     p.z = f[2];
     p.intensity = f[3];
-    const double az = std::atan2(static_cast<double>(p.y), static_cast<double>(p.x));
-    if (!have_start) {
-      start_az = az;
-      have_start = true;
-    }
-    double cw = start_az - az;  // clockwise angle from the first point
-    cw -= kTwoPi * std::floor(cw / kTwoPi);
-    if (cw > kTwoPi - kJitterRad) cw = 0.0;
-    const double frac = cw / kTwoPi;
-    p.t_ns = sweep.t_begin_ns + static_cast<int64_t>(std::llround(frac * static_cast<double>(opt.period_ns)));
     const double horiz = std::hypot(static_cast<double>(p.x), static_cast<double>(p.y));
     const double elev_deg = std::atan2(static_cast<double>(p.z), horiz) * 180.0 / M_PI;
     p.ring = static_cast<uint16_t>(std::clamp<long>(std::lround((elev_deg + 15.0) / 2.0), 0, 15));
     sweep.points.push_back(p);
+    cw_deg.push_back(wrap360Deg(-std::atan2(static_cast<double>(p.y), static_cast<double>(p.x)) * 180.0 / M_PI));
+  }
+  const std::size_t m = sweep.points.size();
+  if (m == 0) return sweep;
+
+  // Firing order: the azimuth unwrapped along the file (a running maximum; points a little behind it are the
+  // spread of one firing) turns about once, steadily.
+  std::vector<double> unwrapped(m);
+  double ref = cw_deg[0];
+  std::size_t back_steps = 0;
+  for (std::size_t i = 0; i < m; ++i) {
+    const double d = wrap180Deg(cw_deg[i] - ref);
+    unwrapped[i] = ref + d;
+    if (d > 0.0) ref = unwrapped[i];
+    if (d < -kFiringSpreadDeg) ++back_steps;
+  }
+  const double turn_deg = ref - cw_deg[0];
+  const bool firing_order = m >= kMinFiringOrderPoints && turn_deg > 330.0 && turn_deg < 390.0 &&
+                            static_cast<double>(back_steps) < 0.01 * static_cast<double>(m);
+  const double ns_per_deg = static_cast<double>(opt.period_ns) / 360.0;
+  for (std::size_t i = 0; i < m; ++i) {
+    double before_end_deg;  // rotation from this point to the sweep's last point
+    if (firing_order) {
+      before_end_deg = std::max(0.0, ref - unwrapped[i]);
+    } else {
+      // Clockwise angle from the first point; up to 1 deg counter-clockwise of it is jitter of the first firing.
+      double a = wrap360Deg(cw_deg[i] - cw_deg[0]);
+      if (a > 359.0) a = 0.0;
+      before_end_deg = 360.0 - a;
+    }
+    sweep.points[i].t_ns = stamp_ns - static_cast<int64_t>(std::llround(before_end_deg * ns_per_deg));
+  }
+  if (firing_order)
+    for (const Point& p : sweep.points) sweep.t_begin_ns = std::min(sweep.t_begin_ns, p.t_ns);
+  if (info != nullptr) {
+    info->firing_order = firing_order;
+    info->turn_deg = turn_deg;
   }
   return sweep;
 }
 
-Sweep readVelodyneBin(const std::filesystem::path& path, const VelodyneOptions& opt) {
+Sweep readVelodyneBin(const std::filesystem::path& path, const VelodyneOptions& opt, VelodyneBinInfo* info) {
   int64_t stamp_ns = 0;
   if (!text::parseInt64(path.stem().string(), stamp_ns))
     throw ParseError(path.string(), 0, "file name is not <stamp_ns>.bin");
-  return parseVelodyneBin(text::readFile(path), path.string(), stamp_ns, opt);
+  return parseVelodyneBin(text::readFile(path), path.string(), stamp_ns, opt, info);
 }
 
 }  // namespace liwo::kaist

@@ -49,6 +49,7 @@ struct DecoderStats {
   uint64_t no_return = 0;      // zero-range channels
   uint64_t out_of_range = 0;   // dropped by min/max range
   uint64_t azimuth_jumps = 0;  // blocks after a jump inside a packet (FOV limit); timed by the rotation rate
+  uint64_t azimuth_steps_back = 0;  // blocks up to 5 deg behind the previous one: timed as if no step
 };
 
 // What one accepted packet covered.

@@ -80,16 +80,27 @@ std::vector<GlobalPose> readGlobalPose(const std::filesystem::path& path);
 eval::Trajectory toTrajectory(const std::vector<GlobalPose>& poses);
 
 // sensor_data/VLP_left|VLP_right/<stamp_ns>.bin: float32 x y z reflectance per point, little-endian, sensor frame
-// (x forward, y left, z up). The stamp (file name) is the END of the sweep. Per-point time: the sensor turns
-// clockwise seen from above, starting at the first point's azimuth, so t = stamp - period * (1 - a / 360deg) with
-// a the clockwise angle from the first point; points up to 1 deg counter-clockwise of the first point (firing
-// jitter) get a = 0. ring = the VLP-16 laser from the elevation (-15..15 deg in 2 deg steps).
+// (x forward, y left, z up). The stamp (file name) is the time of the sweep's LAST point (its last packet). The
+// sensor turns clockwise seen from above at the nominal rate (360 deg per period_ns). Per-point time, from the
+// file itself (docs/datasets.md):
+// - firing order (the points are written as fired: their clockwise azimuth, unwrapped along the file, turns once
+//   steadily, 330..390 deg with under 1 % of points more than 5 deg behind): t = stamp - (rotation from the point
+//   to the last point) / rate. The scan may begin at any azimuth and cover a little more or less than a turn.
+// - any other order: t = stamp - period * (1 - a / 360deg) with a the clockwise angle from the first point;
+//   points up to 1 deg counter-clockwise of the first point (firing jitter) get a = 0.
+// t_begin_ns is the earliest point's time (firing order) or stamp - period. ring = the VLP-16 laser from the
+// elevation (-15..15 deg in 2 deg steps).
 struct VelodyneOptions {
   int64_t period_ns = 100'000'000;  // 10 Hz
 };
+struct VelodyneBinInfo {
+  bool firing_order = false;  // which of the two conventions above timed the points
+  double turn_deg = 0.0;      // the azimuth unwrapped along the file, first to furthest point
+};
 Sweep parseVelodyneBin(std::string_view bytes, const std::string& name, int64_t stamp_ns,
-                       const VelodyneOptions& opt = {});
+                       const VelodyneOptions& opt = {}, VelodyneBinInfo* info = nullptr);
 // Reads <dir>/<stamp_ns>.bin; the stamp comes from the file name (an error when it is not an integer).
-Sweep readVelodyneBin(const std::filesystem::path& path, const VelodyneOptions& opt = {});
+Sweep readVelodyneBin(const std::filesystem::path& path, const VelodyneOptions& opt = {},
+                      VelodyneBinInfo* info = nullptr);
 
 }  // namespace liwo::kaist
