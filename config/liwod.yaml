@@ -46,7 +46,8 @@ dds:
   pose_topic: rt/liwo/pose           # geometry_msgs/msg/PoseStamped, best effort
   status_topic: rt/liwo/status       # liwo::msg::Status, 1 Hz, transient local
   frame_id: odom
-  child_frame_id: imu_link
+  output_frame: vehicle              # pose of base_link (extrinsics.T_imu_vehicle, else the rear-axle centre)
+  child_frame_id: base_link
 
 threads:
   lock_memory: true

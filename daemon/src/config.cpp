@@ -414,13 +414,22 @@ void readTopic(Reader& r, const YAML::Node& n, const std::string& key, std::stri
 
 void readDds(Reader& r, const YAML::Node& n, const std::string& key, DdsConfig& c) {
   if (!r.checkMap(n, key,
-                  {"domain", "odometry_topic", "pose_topic", "status_topic", "frame_id", "child_frame_id"}))
+                  {"domain", "odometry_topic", "pose_topic", "status_topic", "frame_id", "output_frame",
+                   "child_frame_id"}))
     return;
   r.readIntAs(n, key, "domain", 0, 230, c.domain);
   readTopic(r, n, key, "odometry_topic", c.odometry_topic);
   readTopic(r, n, key, "pose_topic", c.pose_topic);
   readTopic(r, n, key, "status_topic", c.status_topic);
   r.readString(n, key, "frame_id", c.frame_id);
+  std::string frame(outputFrameName(c.output_frame));
+  r.readString(n, key, "output_frame", frame);
+  if (const auto f = parseOutputFrame(frame)) {
+    c.output_frame = *f;
+    c.child_frame_id = std::string(rosFrameId(*f));
+  } else {
+    r.error(key + ".output_frame", "must be vehicle, imu or lidar, got '" + frame + "'");
+  }
   r.readString(n, key, "child_frame_id", c.child_frame_id);
   if (c.odometry_topic == c.pose_topic || c.odometry_topic == c.status_topic || c.pose_topic == c.status_topic)
     r.error(key, "odometry_topic, pose_topic and status_topic must be different");
@@ -501,11 +510,16 @@ void readRoot(Reader& r, const YAML::Node& root, Config& c) {
     if (const auto n = sensors["can"]; n.IsDefined()) readCan(r, n, "sensors.can", c.can);
   }
   const YAML::Node ext = root["extrinsics"];
-  if (ext.IsDefined() && r.checkMap(ext, "extrinsics", {"T_imu_lidar", "T_imu_wheel"})) {
+  if (ext.IsDefined() && r.checkMap(ext, "extrinsics", {"T_imu_lidar", "T_imu_wheel", "T_imu_vehicle"})) {
     if (const auto n = ext["T_imu_lidar"]; n.IsDefined())
       readTransform(r, n, "extrinsics.T_imu_lidar", c.extrinsics.T_imu_lidar);
     if (const auto n = ext["T_imu_wheel"]; n.IsDefined())
       readTransform(r, n, "extrinsics.T_imu_wheel", c.extrinsics.T_imu_wheel);
+    if (const auto n = ext["T_imu_vehicle"]; n.IsDefined()) {
+      Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+      readTransform(r, n, "extrinsics.T_imu_vehicle", T);
+      c.extrinsics.T_imu_vehicle = T;
+    }
   }
   if (const auto n = root["noise"]; n.IsDefined()) readNoise(r, n, "noise", c.noise);
   if (const auto n = root["sync"]; n.IsDefined() && r.checkMap(n, "sync", {"max_wait_ms", "imu_hold_ms"})) {

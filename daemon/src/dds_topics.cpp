@@ -52,13 +52,14 @@ dds_qos_t* createTopicQos(TopicKind kind) {
   return qos;
 }
 
-OdometryOut toOdometry(const NavState& x, const Eigen::Vector3d& gyro_radps) {
+OdometryOut toOdometry(const NavState& x, const Eigen::Vector3d& gyro_radps, const Eigen::Isometry3d& T_imu_frame) {
+  const FrameState f = toFrame(x, gyro_radps - x.bg, T_imu_frame);
   OdometryOut o;
   o.t_ns = x.t_ns;
-  o.p = x.p;
-  o.q = x.q.normalized();
-  o.v_body_mps = o.q.conjugate() * x.v;  // ROS: twist is expressed in child_frame_id (the body)
-  o.w_body_radps = gyro_radps - x.bg;
+  o.p = f.p;
+  o.q = f.q;
+  o.v_body_mps = f.v_body_mps;  // ROS: twist is expressed in child_frame_id
+  o.w_body_radps = f.w_body_radps;
   return o;
 }
 

@@ -49,7 +49,8 @@ constexpr size_t kMaxPosesPerCall = 8192;
 EstimatorStage::EstimatorStage(const Config& cfg)
     : cfg_(cfg),
       est_(std::make_unique<Estimator>(cfg.estimator, monotonicClockNs)),
-      inertial_(cfg.mode != Mode::kLidar) {
+      inertial_(cfg.mode != Mode::kLidar),
+      T_out_(imuToFrame(cfg.estimator.extrinsics, cfg.dds.output_frame)) {
   since_end_.reserve(kMaxBufferedImu);
   wheel_since_end_.reserve(kMaxBufferedImu / 4);
   poses_.reserve(kMaxPosesPerCall);
@@ -83,7 +84,18 @@ void EstimatorStage::propagate(const ImuSample& s) {
 }
 
 OdometryOut EstimatorStage::poseOut() const {
-  return toOdometry(toOutputFrame(hr_), hr_gyro_);
+  return toOdometry(toOutputFrame(hr_), hr_gyro_, T_out_);
+}
+
+Eigen::Matrix<double, 6, 6> EstimatorStage::outputCovariance(const Eigen::Matrix<double, 6, 6>& cov_imu,
+                                                              const Eigen::Quaterniond& q_out_imu) const {
+  // The position block into the carried-over world (theta is body-side), then onto the output frame.
+  Eigen::Matrix<double, 6, 6> c = cov_imu;
+  const Eigen::Matrix3d F = frame_q_.toRotationMatrix();
+  c.topLeftCorner<3, 3>() = F * cov_imu.topLeftCorner<3, 3>() * F.transpose();
+  c.topRightCorner<3, 3>() = F * cov_imu.topRightCorner<3, 3>();
+  c.bottomLeftCorner<3, 3>() = c.topRightCorner<3, 3>().transpose();
+  return poseCovarianceInFrame(c, q_out_imu, T_out_);
 }
 
 NavState EstimatorStage::toOutputFrame(const NavState& x) const {
@@ -216,8 +228,9 @@ void EstimatorStage::processSweep(const Sweep& sweep, EstimatorOutput& out) {
   } else {
     gyro = so3::logQ(r.state.begin.q.conjugate() * end.q) / sweep_s + end.bg;
   }
-  OdometryOut odom = toOdometry(toOutputFrame(end), gyro);
-  odom.pose_cov = toArray(r.covariance_end);  // [p, theta] = ROS's (x y z rx ry rz)
+  const NavState end_out = toOutputFrame(end);
+  OdometryOut odom = toOdometry(end_out, gyro, T_out_);
+  odom.pose_cov = toArray(outputCovariance(r.covariance_end, end_out.q));  // ROS's (x y z rx ry rz)
   // Twist covariance (diagonal, approximate): the velocity follows from two poses a sweep apart; the angular
   // rate is one gyro sample (white noise over the IMU period) or, LiDAR-only, a rotation over the sweep.
   Eigen::Matrix<double, 6, 6> tw = Eigen::Matrix<double, 6, 6>::Zero();
@@ -320,11 +333,10 @@ void EstimatorStage::gapOdometry(EstimatorOutput& out, int64_t lidar_silent_ns) 
   const Eigen::Matrix3d T = G.transpose() * T_end * G + d.covariance.block<3, 3>(pre::kTheta, pre::kTheta) +
                             s2g * d.J_gamma_bg * d.J_gamma_bg.transpose();
   Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Zero();
-  const Eigen::Matrix3d F = frame_q_.toRotationMatrix();  // into the output frame (theta is body-side)
-  cov.topLeftCorner<3, 3>() = F * P * F.transpose();
+  cov.topLeftCorner<3, 3>() = P;
   cov.bottomRightCorner<3, 3>() = T;
   OdometryOut odom = poseOut();
-  odom.pose_cov = toArray(cov);
+  odom.pose_cov = toArray(outputCovariance(cov, toOutputFrame(hr_).q));
   odom.twist_cov = toArray(end_twist_cov_);
   out.odometry = odom;
   last_odom_t_ns_ = odom.t_ns;

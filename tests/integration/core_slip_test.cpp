@@ -51,7 +51,8 @@ class CoreSlip : public ::testing::Test {
   static void TearDownTestSuite() { fs::remove_all(dir_); }
 
   static RunResult run(bool handle_slip, bool yaw_test = true, Mode mode = Mode::kLiwo) {
-    const eval::Trajectory gt = eval::readTum(dir_ / "ground_truth.tum");  // starts at the scene's t = 0
+    // The estimator's own (IMU) poses are compared: the truth moved into the IMU frame. Starts at the scene's t = 0.
+    const eval::Trajectory gt = recordingGroundTruth(dir_, OutputFrame::kImu);
     RecordingReader rec(dir_);
     EstimatorConfig cfg;
     cfg.mode = mode;

@@ -273,7 +273,7 @@ class LmBackendDrive : public ::testing::Test {
       traj.push_back({1e-9 * static_cast<double>(sweep.t_end_ns), r.state.end.p, r.state.end.q});
     }
     EXPECT_GT(traj.size(), 150u);
-    return eval::evaluate(eval::readTum(*dir_ / "ground_truth.tum"), traj, eval::EvalOptions{}).ate.trans_m.rmse;
+    return eval::evaluate(recordingGroundTruth(*dir_, OutputFrame::kImu), traj, eval::EvalOptions{}).ate.trans_m.rmse;
   }
   static std::filesystem::path* dir_;
 };

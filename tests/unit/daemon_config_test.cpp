@@ -180,6 +180,37 @@ TEST_F(DaemonConfigTest, UnknownKeysAreRejectedWithAHint) {
   expectError(kLio + "threads: {estimater: {priority: 3}}\n", "threads.estimater", "did you mean 'estimator'?");
 }
 
+TEST_F(DaemonConfigTest, OutputFrameIsTheVehicleByDefaultAndNamesTheChildFrame) {
+  const ConfigResult d = parse(kLio);
+  ASSERT_TRUE(d.ok()) << d.errors.front().str();
+  EXPECT_EQ(d.config.dds.output_frame, liwo::OutputFrame::kVehicle);
+  EXPECT_EQ(d.config.dds.child_frame_id, "base_link");
+  EXPECT_FALSE(d.config.extrinsics.T_imu_vehicle);  // the wheel frame
+  const ConfigResult i = parse(R"(
+mode: lio
+sensors:
+  lidar: {model: VLP-16, port: 2368}
+  imu: {port: 10110}
+extrinsics:
+  T_imu_lidar: {xyz: [0, 0, 0.1], rpy_deg: [0, 0, 0]}
+  T_imu_vehicle: {xyz: [0.3, 0, -1.7], rpy_deg: [0, 0, 1.3]}
+dds: {output_frame: imu}
+)");
+  ASSERT_TRUE(i.ok()) << i.errors.front().str();
+  EXPECT_EQ(i.config.dds.output_frame, liwo::OutputFrame::kImu);
+  EXPECT_EQ(i.config.dds.child_frame_id, "imu_link");
+  ASSERT_TRUE(i.config.extrinsics.T_imu_vehicle);
+  EXPECT_NEAR(i.config.extrinsics.T_imu_vehicle->translation().z(), -1.7, 1e-12);
+  ASSERT_TRUE(i.config.estimator.extrinsics.T_imu_vehicle);
+  EXPECT_NEAR(i.config.estimator.extrinsics.T_imu_vehicle->translation().z(), -1.7, 1e-12);
+  const ConfigResult l = parse(kLio + "dds: {output_frame: lidar, child_frame_id: velodyne}\n");
+  ASSERT_TRUE(l.ok()) << l.errors.front().str();
+  EXPECT_EQ(l.config.dds.child_frame_id, "velodyne");
+  const ConfigResult bad = parse(kLio + "dds: {output_frame: base_link}\n");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.errors.front().str().find("dds.output_frame"), std::string::npos) << bad.errors.front().str();
+}
+
 TEST_F(DaemonConfigTest, DuplicateKeysAreRejected) {
   expectError(kLio + "mode: liwo\n", "mode", "duplicate key");
 }

@@ -226,17 +226,23 @@ TEST_F(ImportFixture, KaistFixtureToRecordingAndBack) {
     EXPECT_LE(std::abs(twin->t_ns - in.t_ns), 30'000);
   }
 
-  // Ground truth: vehicle pose * Vehicle2IMU, the first position at the origin.
+  // Ground truth: the vehicle pose as global_pose.csv has it (the vehicle frame), the first position at the
+  // origin; moved into the IMU frame it is vehicle pose * Vehicle2IMU.
   ASSERT_EQ(rec.manifest().ground_truth, "ground_truth.tum");
+  EXPECT_EQ(rec.manifest().ground_truth_frame, "vehicle");
+  ASSERT_TRUE(rec.manifest().T_imu_vehicle);
+  EXPECT_TRUE(rec.manifest().T_imu_vehicle->isApprox(rec.manifest().wheel.T_imu_wheel));
   const eval::Trajectory gt = eval::readTum(dir_ / "rec/ground_truth.tum");
   ASSERT_EQ(gt.size(), 3u);
-  const Eigen::Vector3d lever(-0.07, 0.0, 1.7);
   const Eigen::Matrix3d R2 = Eigen::AngleAxisd(0.2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-  const Eigen::Vector3d p2 = Eigen::Vector3d(2.0, 1.0, 0.0) + R2 * lever - lever;
   EXPECT_LE(gt[0].p.norm(), 1e-9);
-  EXPECT_LE((gt[2].p - p2).norm(), 1e-6);
+  EXPECT_LE((gt[2].p - Eigen::Vector3d(2.0, 1.0, 0.0)).norm(), 1e-6);
   EXPECT_LE(gt[2].q.angularDistance(Eigen::Quaterniond(R2)), 1e-6);
   EXPECT_NEAR(gt[2].t_s, 1544582000.02, 1e-6);
+  const eval::Trajectory gt_imu = recordingGroundTruth(dir_ / "rec", OutputFrame::kImu);
+  ASSERT_EQ(gt_imu.size(), 3u);
+  const Eigen::Vector3d lever(-0.07, 0.0, 1.7);
+  EXPECT_LE((gt_imu[2].p - (Eigen::Vector3d(2.0, 1.0, 0.0) + R2 * lever - lever) - lever).norm(), 1e-6);
   // Extrinsics: LiDAR in the IMU frame = Vehicle2IMU^-1 * Vehicle2LeftVLP.
   EXPECT_LE((rec.manifest().lidar.T_imu_lidar.translation() - Eigen::Vector3d(-0.33, 0.45, 0.25)).norm(), 1e-9);
   EXPECT_LE((rec.manifest().wheel.T_imu_wheel.translation() - Eigen::Vector3d(0.07, 0.0, -1.7)).norm(), 1e-9);

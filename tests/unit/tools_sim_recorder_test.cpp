@@ -16,6 +16,7 @@
 #include "liwo/drivers/velodyne_position.hpp"
 #include "liwo/drivers/wheel_decoder.hpp"
 #include "liwo/tools/recording.hpp"
+#include "liwo/tools/recording_reader.hpp"
 #include "liwo/tools/sim_config.hpp"
 #include "liwo/tools/sim_recorder.hpp"
 #include "liwo/tools/trajectory.hpp"
@@ -224,10 +225,17 @@ TEST(SimRecorder, GroundTruthFileMatchesTrajectory) {
   ASSERT_EQ(gt.size(), 1201u);
   const SimConfig cfg = loadScene("hills");
   const Trajectory traj(cfg.trajectory, cfg.geometry.ground, 13.0);
+  // The file holds the vehicle frame (the true wheel frame on the simulated IMU body); the manifest says so.
+  EXPECT_EQ(loadManifest(dir / "manifest.yaml").ground_truth_frame, "vehicle");
+  const Eigen::Isometry3d T_iv = cfg.wheel.T_imu_wheel;
+  const eval::Trajectory gt_imu = recordingGroundTruth(dir, OutputFrame::kImu);
+  ASSERT_EQ(gt_imu.size(), gt.size());
   for (size_t i = 0; i < gt.size(); i += 50) {
     const TrajectorySample s = traj.sample(i * 0.01);
-    EXPECT_LT((gt[i].p - s.p).norm(), 1e-6) << i;
-    EXPECT_LT(so3::log(gt[i].q.toRotationMatrix().transpose() * s.R).norm(), 1e-6) << i;
+    EXPECT_LT((gt[i].p - (s.p + s.R * T_iv.translation())).norm(), 1e-6) << i;
+    EXPECT_LT(so3::log(gt[i].q.toRotationMatrix().transpose() * s.R * T_iv.linear()).norm(), 1e-6) << i;
+    EXPECT_LT((gt_imu[i].p - s.p).norm(), 1e-6) << i;
+    EXPECT_LT(so3::log(gt_imu[i].q.toRotationMatrix().transpose() * s.R).norm(), 1e-6) << i;
   }
   EXPECT_NEAR(gt.front().t_s, kSimEpochNs * 1e-9, 1e-6);
 }

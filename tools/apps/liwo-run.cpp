@@ -1,6 +1,7 @@
 // liwo-run: the estimator offline over a recorded data set; writes a TUM trajectory and a per-sweep timing CSV.
 //   liwo-run --input PATH [--format auto|recording|kitti|kaist|nclt] [--config FILE] [--mode lidar|lio|liwo]
-//            --output TRAJ.tum [--timing TIMING.csv]
+//            --output TRAJ.tum [--timing TIMING.csv] [--frame vehicle|imu|lidar]
+// The trajectory holds poses of the vehicle frame (base_link) unless --frame says otherwise.
 // Exit codes: 0 ok, 1 runtime error (bad input file, nothing estimated), 2 usage / configuration error.
 #include <fmt/core.h>
 #include <unistd.h>
@@ -14,6 +15,7 @@
 #include <string>
 
 #include "liwo/core/estimator.hpp"
+#include "liwo/core/output_frame.hpp"
 #include "liwo/tools/estimator_config_yaml.hpp"
 #include "liwo/tools/import.hpp"
 #include "liwo/tools/kitti.hpp"
@@ -48,8 +50,9 @@ void progress(std::size_t done, std::size_t total, const liwo::SweepResult& r) {
 // The trajectory and timing files, written sweep by sweep, and the progress line.
 class RunOutput {
  public:
-  RunOutput(const std::string& output, const std::string& timing, const std::string& input, liwo::Mode mode)
-      : output_(output), traj_(output), tty_(isatty(STDERR_FILENO) != 0) {
+  RunOutput(const std::string& output, const std::string& timing, const std::string& input, liwo::Mode mode,
+            liwo::OutputFrame frame)
+      : output_(output), traj_(output), tty_(isatty(STDERR_FILENO) != 0), frame_(frame) {
     if (!traj_) throw std::runtime_error(output + ": cannot open for writing");
     if (!timing.empty()) {
       csv_.open(timing);
@@ -58,8 +61,12 @@ class RunOutput {
               "outer_iterations,solver_iterations,degeneracy,final_cost,budget_exceeded,wheel_chi2,wheel_yaw_chi2,"
               "wheel_slip,wheel_scale_left,wheel_scale_right,wheel_track_scale,wheel_calibration_converged\n";
     }
-    traj_ << "# liwo-run " << liwo::modeName(mode) << " on " << input << ": t x y z qx qy qz qw\n";
+    traj_ << "# liwo-run " << liwo::modeName(mode) << " on " << input << ": t x y z qx qy qz qw of the "
+          << liwo::outputFrameName(frame) << " frame (" << liwo::rosFrameId(frame) << ")\n";
   }
+
+  // Where the output frame sits on the IMU (the estimator's body); set once the extrinsics are known.
+  void setFrame(const liwo::Extrinsics& e) { T_imu_frame_ = liwo::imuToFrame(e, frame_); }
 
   void add(const liwo::Sweep& sweep, const liwo::SweepResult& r, const std::string& what, std::size_t total) {
     ++done_;
@@ -67,7 +74,7 @@ class RunOutput {
     const auto ms = [](int64_t ns) { return 1e-6 * static_cast<double>(ns); };
     if (r.accepted) {
       ++accepted_;
-      const liwo::NavState& x = r.state.end;
+      const liwo::FrameState x = liwo::toFrame(r.state.end, Eigen::Vector3d::Zero(), T_imu_frame_);
       traj_ << fmt::format("{:.9f} {:.9f} {:.9f} {:.9f} {:.9f} {:.9f} {:.9f} {:.9f}\n", t_s, x.p.x(), x.p.y(),
                            x.p.z(), x.q.x(), x.q.y(), x.q.z(), x.q.w());
     } else if (r.reason != liwo::SweepRejectReason::kWaitingForInit) {
@@ -110,6 +117,8 @@ class RunOutput {
   std::string output_;
   std::ofstream traj_, csv_;
   bool tty_;
+  liwo::OutputFrame frame_;
+  Eigen::Isometry3d T_imu_frame_ = Eigen::Isometry3d::Identity();
   std::size_t done_ = 0, accepted_ = 0;
 };
 
@@ -126,9 +135,14 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"lidar", "lio", "liwo"}));
   app.add_option("--output", output, "TUM trajectory to write (t x y z qx qy qz qw, t = sweep end)")->required();
   app.add_option("--timing", timing, "Per-sweep timing CSV to write");
+  std::string frame_name = "vehicle";
+  app.add_option("--frame", frame_name,
+                 "frame whose poses the trajectory holds: vehicle (base_link: the rear-axle centre unless the "
+                 "config or recording says otherwise), imu or lidar")
+      ->check(CLI::IsMember({"vehicle", "imu", "lidar"}));
   std::string gt_output;
   app.add_option("--gt-output", gt_output,
-                 "write the data set's ground truth as TUM (KITTI: velodyne frame; KAIST, NCLT: IMU frame)");
+                 "write the data set's ground truth as TUM (KITTI: velodyne frame; KAIST, NCLT: vehicle frame)");
   CLI11_PARSE(app, argc, argv);
 
   liwo::EstimatorConfig cfg;
@@ -155,10 +169,11 @@ int main(int argc, char** argv) {
     }
   }
   try {
-    RunOutput out(output, timing, input, cfg.mode);
+    RunOutput out(output, timing, input, cfg.mode, *liwo::parseOutputFrame(frame_name));
     if (format == "kitti") {
       const liwo::tools::KittiSequence seq = liwo::tools::openKitti(input);
       if (seq.scans.empty()) throw std::runtime_error(input + ": no scans");
+      out.setFrame(cfg.extrinsics);
       liwo::Estimator est(cfg, steadyNowNs);
       for (std::size_t k = 0; k < seq.scans.size(); ++k) {
         const liwo::Sweep sweep = liwo::tools::readKittiScan(seq.scans[k], seq.t_ns[k], k);
@@ -185,7 +200,9 @@ int main(int argc, char** argv) {
           format == "kaist" ? liwo::import::openKaistDataset(input) : liwo::import::openNcltDataset(input);
       cfg.extrinsics.T_imu_lidar = ds.T_imu_lidar;
       cfg.extrinsics.T_imu_wheel = ds.T_imu_wheel;
+      cfg.extrinsics.T_imu_vehicle = ds.T_imu_vehicle;
       if (ds.track_width_m > 0.0) cfg.inertial.track_width_m = ds.track_width_m;
+      out.setFrame(cfg.extrinsics);
       liwo::Estimator est(cfg, steadyNowNs);
       std::size_t next_imu = 0, next_wheel = 0;
       liwo::Sweep sweep;
@@ -207,6 +224,7 @@ int main(int argc, char** argv) {
       // The recording says where its sensors sit and which way gravity points; the config keeps the rest.
       cfg.extrinsics = liwo::recordingExtrinsics(rec.manifest());
       if (rec.manifest().wheel.track_width_m > 0.0) cfg.inertial.track_width_m = rec.manifest().wheel.track_width_m;
+      out.setFrame(cfg.extrinsics);
       liwo::Estimator est(cfg, steadyNowNs);
       const auto& imu = rec.imu();
       const auto& wheel = rec.wheel();

@@ -21,14 +21,14 @@ fs::path need(const fs::path& p, const char* what) {
   return p;
 }
 
-// The ground truth of the IMU frame, shifted so that it starts at the origin (UTM coordinates are ~1e6 m).
-eval::Trajectory imuGroundTruth(const std::vector<kaist::GlobalPose>& poses,
-                                const Eigen::Isometry3d& T_vehicle_imu) {
+// The ground truth of the vehicle frame (the file's own), shifted so that it starts at the origin (UTM
+// coordinates are ~1e6 m).
+eval::Trajectory vehicleGroundTruth(const std::vector<kaist::GlobalPose>& poses) {
   eval::Trajectory gt;
   gt.reserve(poses.size());
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
   for (std::size_t i = 0; i < poses.size(); ++i) {
-    const Eigen::Isometry3d T = poses[i].T_world_vehicle * T_vehicle_imu;
+    const Eigen::Isometry3d& T = poses[i].T_world_vehicle;
     if (i == 0) origin = T.translation();
     const double t_s = 1e-9 * static_cast<double>(poses[i].t_ns);
     if (!gt.empty() && t_s <= gt.back().t_s) continue;  // TUM needs strictly increasing times
@@ -54,6 +54,7 @@ Dataset openKaistDataset(const fs::path& dir) {
       kaist::readExtrinsic(need(cal / "Vehicle2LeftVLP.txt", "left VLP-16 extrinsic calibration"));
   ds.T_imu_lidar = T_vehicle_imu.inverse() * T_vehicle_lidar;
   ds.T_imu_wheel = T_vehicle_imu.inverse();  // assumed: the vehicle frame is the rear-axle centre
+  ds.T_imu_vehicle = ds.T_imu_wheel;
 
   const fs::path imu_path = need(sd / "xsens_imu.csv", "Xsens IMU");
   ds.imu = kaist::toImuSamples(kaist::readXsensImu(imu_path));
@@ -90,7 +91,7 @@ Dataset openKaistDataset(const fs::path& dir) {
   ds.track_width_m = enc_cal.wheel_base_m;
 
   if (fs::exists(dir / "global_pose.csv")) {
-    ds.ground_truth = imuGroundTruth(kaist::readGlobalPose(dir / "global_pose.csv"), T_vehicle_imu);
+    ds.ground_truth = vehicleGroundTruth(kaist::readGlobalPose(dir / "global_pose.csv"));
     ds.ground_truth_source = (dir / "global_pose.csv").string();
   }
 

@@ -139,6 +139,7 @@ Dataset openNcltDataset(const fs::path& dir) {
   // The Segway has no fixed rear axle: take the body origin on the ground (z down 0 in the body frame is
   // unknown, so the wheel frame is the IMU frame; only the lever arm's rotation part matters for speeds).
   ds.T_imu_wheel = Eigen::Isometry3d::Identity();
+  ds.T_imu_vehicle = Eigen::Isometry3d::Identity();  // the ground truth is of the body frame, the MS25's
 
   const fs::path ms25 = need(dir / "sensors" / "ms25.csv", "MS25 IMU");
   for (const nclt::Ms25Sample& m : nclt::readMs25(ms25)) {

@@ -144,6 +144,7 @@ ImportStats writeRecording(Dataset& ds, const fs::path& out_dir, const fs::path&
   m.wheel.diameter_right_m = ds.diameter_right_m;
   m.wheel.track_width_m = ds.track_width_m;
   m.wheel.T_imu_wheel = ds.T_imu_wheel;
+  m.T_imu_vehicle = ds.T_imu_vehicle;
   if (ds.ground_truth.empty()) {
     m.ground_truth.clear();
   } else {

@@ -63,8 +63,8 @@ LayoutWriterStats writeKaistLayout(const fs::path& recording_dir, const fs::path
   fs::create_directories(vlp);
   LayoutWriterStats st;
 
-  // Calibration: the vehicle frame is the wheel frame (rear-axle centre on the ground).
-  const Eigen::Isometry3d T_vehicle_imu = m.wheel.T_imu_wheel.inverse();
+  // Calibration: the dataset's vehicle frame is the recording's (by default the rear-axle centre).
+  const Eigen::Isometry3d T_vehicle_imu = recordingExtrinsics(m).T_imu_vehicle.value_or(m.wheel.T_imu_wheel).inverse();
   writeExtrinsic(cal / "Vehicle2IMU.txt", T_vehicle_imu, "Vehicle to IMU");
   writeExtrinsic(cal / "Vehicle2LeftVLP.txt", T_vehicle_imu * m.lidar.T_imu_lidar, "Vehicle to left Velodyne");
   {
@@ -185,20 +185,15 @@ LayoutWriterStats writeKaistLayout(const fs::path& recording_dir, const fs::path
   }
   // The scan being filled when the capture ends is not whole: it is left out.
 
-  // Ground truth: the recording's IMU poses moved into the vehicle frame, offset to UTM-like coordinates.
-  const fs::path gt_path = resolveInRecording(recording_dir / "manifest.yaml", m.ground_truth);
-  if (!m.ground_truth.empty() && fs::exists(gt_path)) {
-    const eval::Trajectory gt = eval::readTum(gt_path);
+  // Ground truth: the recording's vehicle poses, offset to UTM-like coordinates.
+  const eval::Trajectory gt = recordingGroundTruth(recording_dir, OutputFrame::kVehicle);
+  if (!gt.empty()) {
     const fs::path p = out_dir / "global_pose.csv";
     std::ofstream f = openOut(p);
     const Eigen::Vector3d utm(opt.utm_east_m, opt.utm_north_m, opt.utm_up_m);
     for (const eval::StampedPose& s : gt) {
-      Eigen::Isometry3d T_w_imu = Eigen::Isometry3d::Identity();
-      T_w_imu.linear() = s.q.normalized().toRotationMatrix();
-      T_w_imu.translation() = s.p;
-      const Eigen::Isometry3d T = T_w_imu * m.wheel.T_imu_wheel;
-      const Eigen::Matrix3d R = T.linear();
-      const Eigen::Vector3d t = T.translation() + utm;
+      const Eigen::Matrix3d R = s.q.normalized().toRotationMatrix();
+      const Eigen::Vector3d t = s.p + utm;
       f << fmt::format("{},{:.12f},{:.12f},{:.12f},{:.6f},{:.12f},{:.12f},{:.12f},{:.6f},{:.12f},{:.12f},{:.12f},{:.6f}\n",
                        static_cast<int64_t>(std::llround(s.t_s * 1e9)), R(0, 0), R(0, 1), R(0, 2), t.x(), R(1, 0),
                        R(1, 1), R(1, 2), t.y(), R(2, 0), R(2, 1), R(2, 2), t.z());

@@ -205,13 +205,14 @@ RecordingManifest loadManifest(const std::filesystem::path& path_in) {
   m.wheel.T_imu_wheel = wheel.transform("T_imu_wheel");
   m.wheel.time_offset_ns = wheel.get<int64_t>("time_offset_ns", 0);
 
+  if (top.has("vehicle")) m.T_imu_vehicle = top.child("vehicle").transform("T_imu_vehicle");
   m.gravity_mps2 = top.vec("gravity_mps2", 3);
   if (m.gravity_mps2.norm() < 9.7 || m.gravity_mps2.norm() > 9.9)
     top.fail("gravity_mps2", fmt::format("norm {} is not Earth gravity (9.7..9.9)", m.gravity_mps2.norm()));
   if (top.has("ground_truth")) {
     const Node gt = top.child("ground_truth");
     m.ground_truth = gt.get<std::string>("file");
-    m.ground_truth_frame = gt.oneOf("frame", {"imu"});
+    m.ground_truth_frame = gt.oneOf("frame", {"imu", "vehicle"});
   } else {
     m.ground_truth.clear();
   }
@@ -272,6 +273,11 @@ void saveManifest(const std::filesystem::path& path, const RecordingManifest& m)
   out << YAML::Key << "time_offset_ns" << YAML::Value << m.wheel.time_offset_ns;
   out << YAML::EndMap;
   out << YAML::EndMap;  // sensors
+  if (m.T_imu_vehicle) {
+    out << YAML::Key << "vehicle" << YAML::Value << YAML::BeginMap;
+    emitTransform(out, "T_imu_vehicle", *m.T_imu_vehicle);
+    out << YAML::EndMap;
+  }
 
   out << YAML::Key << "gravity_mps2" << YAML::Value << YAML::Flow << YAML::BeginSeq << num(m.gravity_mps2.x())
       << num(m.gravity_mps2.y()) << num(m.gravity_mps2.z()) << YAML::EndSeq;

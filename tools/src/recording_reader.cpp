@@ -47,7 +47,27 @@ Extrinsics recordingExtrinsics(const RecordingManifest& m) {
   Extrinsics e;
   e.T_imu_lidar = m.lidar.T_imu_lidar;
   e.T_imu_wheel = m.wheel.T_imu_wheel;
+  e.T_imu_vehicle = m.T_imu_vehicle;
   return e;
+}
+
+eval::Trajectory recordingGroundTruth(const std::filesystem::path& dir_or_manifest, OutputFrame frame) {
+  const auto manifest_path =
+      std::filesystem::is_directory(dir_or_manifest) ? dir_or_manifest / "manifest.yaml" : dir_or_manifest;
+  const RecordingManifest m = loadManifest(manifest_path);
+  if (m.ground_truth.empty()) return {};
+  eval::Trajectory gt = eval::readTum(resolveInRecording(manifest_path, m.ground_truth));
+  const Extrinsics e = recordingExtrinsics(m);
+  const OutputFrame held = m.ground_truth_frame == "imu" ? OutputFrame::kImu : OutputFrame::kVehicle;
+  if (held == frame) return gt;
+  // T_w_want = T_w_held * T_held_imu * T_imu_want
+  const Eigen::Isometry3d T = imuToFrame(e, held).inverse() * imuToFrame(e, frame);
+  for (eval::StampedPose& s : gt) {
+    const Eigen::Quaterniond q = s.q.normalized();
+    s.p = s.p + q * T.translation();
+    s.q = (q * Eigen::Quaterniond(T.linear())).normalized();
+  }
+  return gt;
 }
 
 RecordingReader::RecordingReader(const std::filesystem::path& dir_or_manifest, int slices_per_rotation) {

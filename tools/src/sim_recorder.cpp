@@ -189,7 +189,9 @@ SimStats runSimulation(const SimConfig& cfg, const SimOptions& opt) {
   CandumpWriter candump(can_out);
   std::ofstream gt(opt.out_dir / "ground_truth.tum", std::ios::binary | std::ios::trunc);
   if (!gt) throw std::runtime_error("cannot write ground_truth.tum");
-  gt << "# t_s x y z qx qy qz qw  (liwo-sim ground truth: IMU/body frame in the world frame, x fwd y left z up)\n";
+  gt << "# t_s x y z qx qy qz qw  (liwo-sim ground truth: the vehicle frame, rear-axle centre on the ground, in "
+        "the world frame, x fwd y left z up)\n";
+  const Eigen::Isometry3d T_imu_vehicle = world.wheel.T_imu_wheel;  // the true mounting, not the written one
 
   const auto dur_ns = static_cast<int64_t>(std::llround(opt.duration_s * 1e9));
   const auto imu_period = static_cast<int64_t>(std::llround(1e9 / world.imu.rate_hz));
@@ -237,10 +239,11 @@ SimStats runSimulation(const SimConfig& cfg, const SimOptions& opt) {
       t_imu += imu_period;
     } else if (t == t_gt) {
       const TrajectorySample s = traj.sample(t * 1e-9);
-      const Eigen::Quaterniond q = Eigen::Quaterniond(s.R).normalized();
+      const Eigen::Quaterniond q = (Eigen::Quaterniond(s.R) * Eigen::Quaterniond(T_imu_vehicle.linear())).normalized();
+      const Eigen::Vector3d p = s.p + s.R * T_imu_vehicle.translation();
       const int64_t abs_ns = kSimEpochNs + t;  // exact stamp: integer seconds and nanoseconds
       gt << fmt::format("{}.{:09d} {:.9f} {:.9f} {:.9f} {:.9f} {:.9f} {:.9f} {:.9f}\n", abs_ns / 1'000'000'000,
-                        abs_ns % 1'000'000'000, s.p.x(), s.p.y(), s.p.z(), q.x(), q.y(), q.z(), q.w());
+                        abs_ns % 1'000'000'000, p.x(), p.y(), p.z(), q.x(), q.y(), q.z(), q.w());
       ++stats.gt_poses;
       t_gt += gt_period;
     } else if (t == t_pos) {

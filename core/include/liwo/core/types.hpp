@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 namespace liwo {
@@ -61,6 +62,9 @@ struct SweepState {
 struct Extrinsics {
   Eigen::Isometry3d T_imu_lidar = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_imu_wheel = Eigen::Isometry3d::Identity();
+  // The vehicle frame (REP-105 base_link) that outputs use; unset: the wheel frame (rear-axle centre on the
+  // ground). Not used by the estimation itself.
+  std::optional<Eigen::Isometry3d> T_imu_vehicle;
 };
 
 }  // namespace liwo

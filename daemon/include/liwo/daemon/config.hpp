@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <liwo/core/types.hpp>
 #include <map>
+#include <liwo/core/output_frame.hpp>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -86,8 +87,11 @@ struct DdsConfig {
   std::string odometry_topic = "rt/liwo/odometry";
   std::string pose_topic = "rt/liwo/pose";
   std::string status_topic = "rt/liwo/status";
-  std::string frame_id = "odom";            // header.frame_id of odometry and pose
-  std::string child_frame_id = "imu_link";  // the estimated body (the IMU frame)
+  std::string frame_id = "odom";  // header.frame_id of odometry and pose
+  // Whose pose, twist and covariance odometry and pose carry: the vehicle (REP-105 base_link: extrinsics'
+  // T_imu_vehicle, else the wheel frame), the IMU or the LiDAR.
+  OutputFrame output_frame = OutputFrame::kVehicle;
+  std::string child_frame_id = "base_link";  // default: rosFrameId(output_frame)
 };
 
 struct ThreadConfig {

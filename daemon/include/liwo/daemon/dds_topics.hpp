@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cstdint>
+#include <liwo/core/output_frame.hpp>
 #include <liwo/core/types.hpp>
 #include <string_view>
 
@@ -24,7 +25,7 @@ const dds_topic_descriptor_t* topicDescriptor(TopicKind kind);
 dds_qos_t* createTopicQos(TopicKind kind);
 std::string_view topicKindName(TopicKind kind);
 
-// One odometry output, already in the ROS message's frames: pose of the body in frame_id, twist in the body.
+// One odometry output, already in the ROS message's frames: pose of the output frame in frame_id, twist in it.
 struct OdometryOut {
   int64_t t_ns = 0;
   Eigen::Vector3d p = Eigen::Vector3d::Zero();
@@ -35,8 +36,10 @@ struct OdometryOut {
   std::array<double, 36> twist_cov{};
 };
 
-// From the estimator's state (world-frame velocity) and the bias-corrected gyro rate of the body.
-OdometryOut toOdometry(const NavState& x, const Eigen::Vector3d& gyro_radps);
+// From the estimator's IMU state (world-frame velocity) and the raw gyro rate (x.bg is removed), as the pose and
+// twist of the output frame at T_imu_frame (core/output_frame.hpp). Covariances are left to the caller.
+OdometryOut toOdometry(const NavState& x, const Eigen::Vector3d& gyro_radps,
+                       const Eigen::Isometry3d& T_imu_frame = Eigen::Isometry3d::Identity());
 
 // Nanoseconds to builtin_interfaces/Time (seconds floored, so nanosec stays in [0, 1e9)).
 builtin_interfaces_msg_dds__Time_ toRosTime(int64_t t_ns);

@@ -75,6 +75,9 @@ class EstimatorStage {
   bool restartOnClockJump(ClockTrack& track, int64_t t_ns, int64_t host_ns, const char* what, bool forward_too);
   // An estimator-frame state in the output frame.
   NavState toOutputFrame(const NavState& x) const;
+  // A [p, theta] covariance of the IMU pose as the output frame's (carried-over world, T_out_).
+  Eigen::Matrix<double, 6, 6> outputCovariance(const Eigen::Matrix<double, 6, 6>& cov_imu,
+                                               const Eigen::Quaterniond& q_out_imu) const;
 
   Config cfg_;
   std::unique_ptr<Estimator> est_;
@@ -104,6 +107,7 @@ class EstimatorStage {
   // Output frame <- estimator frame: identity until a restart; then chosen at the fresh estimator's first end
   // state so that it continues from the last pose published before the restart (position, and yaw only when
   // gravity fixes roll and pitch), instead of starting over at the origin.
+  Eigen::Isometry3d T_out_ = Eigen::Isometry3d::Identity();  // the published frame on the IMU (dds.output_frame)
   Eigen::Quaterniond frame_q_ = Eigen::Quaterniond::Identity();
   Eigen::Vector3d frame_p_ = Eigen::Vector3d::Zero();
   std::optional<NavState> last_end_;  // estimator frame

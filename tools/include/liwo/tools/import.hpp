@@ -31,6 +31,9 @@ struct Dataset {
   // Every frame is REP-103 (x forward, y left, z up); the IMU frame is the estimator's body frame.
   Eigen::Isometry3d T_imu_lidar = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_imu_wheel = Eigen::Isometry3d::Identity();  // rear-axle centre (KAIST: the vehicle frame)
+  // The vehicle frame (base_link): the frame the data set's ground truth is given in (KAIST: its vehicle frame,
+  // NCLT: the Segway body frame, which is the MS25's).
+  Eigen::Isometry3d T_imu_vehicle = Eigen::Isometry3d::Identity();
   std::vector<ImuSample> imu;                                     // IMU frame, time order
   double imu_rate_hz = 100.0;                                     // from the median sample interval
   double gyro_noise_density = 0.0, acc_noise_density = 0.0;       // datasheet-order values (docs/import.md)
@@ -40,7 +43,7 @@ struct Dataset {
   int ticks_per_rev = 0;
   double diameter_left_m = 0.0, diameter_right_m = 0.0, track_width_m = 0.0;
   double wheel_rate_hz = 50.0;
-  eval::Trajectory ground_truth;  // the IMU frame in a world frame with z up, first position at the origin
+  eval::Trajectory ground_truth;  // the vehicle frame in a world frame with z up, first position at the origin
   std::string ground_truth_source;
   // Streams the LiDAR sweeps (LiDAR frame, per-point times) in time order; false at the end.
   std::function<bool(Sweep&)> next_sweep;

@@ -4,6 +4,7 @@
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <stdexcept>
 #include <string>
 
@@ -57,9 +58,11 @@ struct RecordingManifest {
   LidarManifest lidar;
   ImuManifest imu;
   WheelManifest wheel;
+  // The vehicle frame (base_link) of outputs and ground truth; unset: the wheel frame (rear-axle centre).
+  std::optional<Eigen::Isometry3d> T_imu_vehicle;
   Eigen::Vector3d gravity_mps2 = Eigen::Vector3d(0.0, 0.0, -9.80665);  // in the world (ground-truth) frame
   std::string ground_truth = "ground_truth.tum";                       // "" = none
-  std::string ground_truth_frame = "imu";
+  std::string ground_truth_frame = "vehicle";                          // vehicle | imu: whose poses it holds
   std::string generator;  // who wrote it (e.g. "liwo-sim scene=urban_loop seed=1"); informational
 };
 

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "liwo/core/output_frame.hpp"
 #include "liwo/core/types.hpp"
 #include "liwo/drivers/imu_datagram.hpp"
 #include "liwo/drivers/pcap_file.hpp"
@@ -15,6 +16,7 @@
 #include "liwo/drivers/velodyne_decoder.hpp"
 #include "liwo/drivers/wheel_decoder.hpp"
 #include "liwo/tools/recording.hpp"
+#include "liwo/tools/trajectory.hpp"
 
 namespace liwo {
 
@@ -22,6 +24,9 @@ namespace liwo {
 velodyne::DecoderConfig lidarDecoderConfig(const LidarManifest& m);
 WheelDecoderConfig wheelDecoderConfig(const WheelManifest& m);
 Extrinsics recordingExtrinsics(const RecordingManifest& m);
+// The recording's ground truth as poses of `frame`, moved with the manifest's extrinsics when the file holds
+// another frame (docs/recording.md); empty when the recording has none.
+eval::Trajectory recordingGroundTruth(const std::filesystem::path& dir_or_manifest, OutputFrame frame);
 
 struct RecordingReadStats {
   ImuStreamStats imu;
