@@ -40,12 +40,13 @@ endif()
 # Real recorded data lives beside the checkout (../shared/data); tests read it from there.
 set(LIWO_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of the shared real recordings")
 
+# Layers, lowest first; a folder uses only those above it (README "Architecture", test layering.check).
 add_subdirectory(core)
 add_subdirectory(drivers)
+add_subdirectory(config)
 add_subdirectory(daemon)
 add_subdirectory(tools)
 add_subdirectory(systemd)
-add_subdirectory(config)
 if(LIWO_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

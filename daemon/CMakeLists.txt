@@ -2,7 +2,7 @@
 file(GLOB_RECURSE daemon_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 if(daemon_srcs)
   liwo_library(liwo_daemon PUBLIC_DEPS liwo_core liwo_drivers CycloneDDS::ddsc PkgConfig::SYSTEMD spdlog::spdlog
-    PRIVATE_DEPS fmt::fmt yaml-cpp liwo_tools)
+    PRIVATE_DEPS fmt::fmt yaml-cpp liwo_config)
   target_include_directories(liwo_daemon PUBLIC $<BUILD_INTERFACE:${READERWRITERQUEUE_INCLUDE_DIR}>)
   file(GLOB idl_files CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/idl/*.idl)
   if(idl_files)

@@ -8,7 +8,7 @@ target_compile_definitions(liwo_test_common INTERFACE
   LIWO_SHARED_DATA_DIR="${LIWO_SHARED_DATA_DIR}"
   LIWO_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   LIWO_BINARY_DIR="${CMAKE_BINARY_DIR}")
-target_link_libraries(liwo_test_common INTERFACE liwo_core liwo_drivers liwo_warnings GTest::gmock)
+target_link_libraries(liwo_test_common INTERFACE liwo_core liwo_drivers liwo_config liwo_warnings GTest::gmock)
 if(TARGET liwo_tools)
   target_link_libraries(liwo_test_common INTERFACE liwo_tools)
 endif()
@@ -67,7 +67,7 @@ foreach(src ${fuzz_srcs})
   get_filename_component(name ${src} NAME_WE)
   string(REGEX REPLACE "_fuzz$" "" corpus ${name})
   add_executable(${name} ${src})
-  target_link_libraries(${name} PRIVATE liwo_core liwo_drivers liwo_warnings)
+  target_link_libraries(${name} PRIVATE liwo_core liwo_drivers liwo_config liwo_warnings)
   target_compile_definitions(${name} PRIVATE LIWO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   if(TARGET liwo_tools)
     target_link_libraries(${name} PRIVATE liwo_tools)
@@ -115,3 +115,19 @@ endif()
 if(TEST vm.liwod_can_faults_test)  # the same chain three times (CAN faults): e2e too
   set_tests_properties(vm.liwod_can_faults_test PROPERTIES LABELS "vm;e2e")
 endif()
+
+# Layering (README "Architecture"): which folder may include and link which, and the 600-line limit per source.
+# Runs on the source tree and on the direct LINK_LIBRARIES of the project's targets, written here at generate
+# time, so it needs no build. layering.selftest feeds the same check a temporary tree with one breach at a time.
+set(layering_lines "")
+foreach(t liwo_core liwo_drivers liwo_config liwo_daemon liwo_tools liwod)
+  if(TARGET ${t})
+    string(APPEND layering_lines "${t}=$<JOIN:$<TARGET_PROPERTY:${t},LINK_LIBRARIES>,$<COMMA>>\n")
+  endif()
+endforeach()
+file(GENERATE OUTPUT ${CMAKE_BINARY_DIR}/layering_links.txt CONTENT "${layering_lines}")
+add_test(NAME layering.check COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+  -DLINKS=${CMAKE_BINARY_DIR}/layering_links.txt -P ${CMAKE_SOURCE_DIR}/cmake/check_layering.cmake)
+add_test(NAME layering.selftest COMMAND ${CMAKE_COMMAND} -DCHECK=${CMAKE_SOURCE_DIR}/cmake/check_layering.cmake
+  -DWORK=${CMAKE_CURRENT_BINARY_DIR}/layering_selftest -P ${CMAKE_SOURCE_DIR}/cmake/check_layering_selftest.cmake)
+set_tests_properties(layering.check layering.selftest PROPERTIES LABELS layering TIMEOUT 60)

@@ -1,10 +1,10 @@
-// The estimator section reuses liwo-run's YAML reader (liwo_tools) on the section's own text, so both programs
+// The estimator section reuses liwo-run's YAML reader (liwo_config) on the section's own text, so both programs
 // accept exactly the same estimator keys; liwod only adds what its other sections already say.
 #include "config_estimator.hpp"
 
 #include <algorithm>
 #include <cmath>
-#include <liwo/tools/estimator_config_yaml.hpp>
+#include <liwo/config/estimator_config_yaml.hpp>
 #include <stdexcept>
 #include <string>
 
@@ -50,7 +50,7 @@ void readEstimatorSection(const YAML::Node& root, Config& cfg, std::vector<Confi
       copy[kv.first] = kv.second;
     }
     try {
-      est = liwo::tools::parseEstimatorConfig(YAML::Dump(copy), "estimator");
+      est = liwo::config::parseEstimatorConfig(YAML::Dump(copy), "estimator");
     } catch (const std::exception& e) {
       errors.push_back(toConfigError(e.what(), "estimator"));
       return;

@@ -6,13 +6,13 @@
 #include <stdexcept>
 #include <string>
 
-#include "liwo/tools/estimator_config_yaml.hpp"
+#include "liwo/config/estimator_config_yaml.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
   liwo::EstimatorConfig c;
   try {
-    c = liwo::tools::parseEstimatorConfig(text, "fuzz.yaml");
+    c = liwo::config::parseEstimatorConfig(text, "fuzz.yaml");
   } catch (const std::runtime_error& e) {
     if (std::string(e.what()).empty()) std::abort();
     return 0;

@@ -1,16 +1,11 @@
 #pragma once
-// EstimatorConfig from YAML. Every key is optional (defaults of estimator_config.hpp); unknown keys, wrong types
-// and out-of-range values throw std::runtime_error naming the file and the full key, e.g.
-//   "config/kitti.yaml: lidar.huber_m: must be > 0 (got -1)".
-#include <filesystem>
-#include <string>
-
-#include "liwo/core/estimator_config.hpp"
+// The estimator's YAML reader lives in liwo_config (config/include/liwo/config/estimator_config_yaml.hpp); this
+// header keeps the tools' old spelling liwo::tools::loadEstimatorConfig working for the tools that still use it.
+#include "liwo/config/estimator_config_yaml.hpp"
 
 namespace liwo::tools {
 
-EstimatorConfig loadEstimatorConfig(const std::filesystem::path& file);
-// The same from YAML text; `name` is used in messages.
-EstimatorConfig parseEstimatorConfig(const std::string& yaml_text, const std::string& name);
+using liwo::config::loadEstimatorConfig;
+using liwo::config::parseEstimatorConfig;
 
 }  // namespace liwo::tools

@@ -2,10 +2,10 @@
 
 #include <stdexcept>
 
-#include "liwo/tools/estimator_config_yaml.hpp"
+#include "liwo/config/estimator_config_yaml.hpp"
 #include "test_data.hpp"
 
-namespace liwo::tools {
+namespace liwo::config {
 namespace {
 
 std::string errorOf(const std::string& yaml) {
@@ -87,4 +87,4 @@ TEST(EstimatorConfigYaml, ErrorsNameTheKey) {
 }
 
 }  // namespace
-}  // namespace liwo::tools
+}  // namespace liwo::config

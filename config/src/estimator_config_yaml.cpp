@@ -1,4 +1,4 @@
-#include "liwo/tools/estimator_config_yaml.hpp"
+#include "liwo/config/estimator_config_yaml.hpp"
 
 #include <yaml-cpp/yaml.h>
 
@@ -9,7 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
-namespace liwo::tools {
+namespace liwo::config {
 namespace {
 
 struct Ctx {
@@ -227,4 +227,4 @@ EstimatorConfig loadEstimatorConfig(const std::filesystem::path& file) {
   return parseEstimatorConfig(ss.str(), file.string());
 }
 
-}  // namespace liwo::tools
+}  // namespace liwo::config

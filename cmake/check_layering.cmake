@@ -1,0 +1,178 @@
+# The layering rules of README "Architecture", checked on the source tree and on the configured targets:
+#   cmake -DSOURCE_DIR=<checkout> -DLINKS=<build>/layering_links.txt -P cmake/check_layering.cmake
+# (CTest: layering.check; layering.selftest shows that each rule can fail.) Exits non-zero naming every breach.
+#   includes: core/ nothing of drivers, config (the library), daemon, tools; drivers/ nothing of daemon, tools;
+#             config/src + config/include nothing of drivers, daemon, tools; daemon/ nothing of tools.
+#             An include counts as a layer's if it names liwo/<layer>/... or reaches into <layer>/ with "../".
+#   links:    (LINKS, written at configure time by tests/CMakeLists.txt: "target=dep;dep;..." per line, direct
+#             LINK_LIBRARIES) liwo_core links none of liwo_drivers, liwo_config, liwo_daemon, liwo_tools;
+#             liwo_drivers none of liwo_daemon, liwo_tools; liwo_config none of liwo_drivers, liwo_daemon,
+#             liwo_tools, and directly only liwo_core, yaml-cpp, liwo_warnings; liwo_daemon and liwod not
+#             liwo_tools. Transitively: a target also breaks a rule through what it links.
+#   size:     no C/C++ source or header in the project folders is longer than MAX_LINES (600) lines.
+cmake_minimum_required(VERSION 3.25)
+if(NOT SOURCE_DIR)
+  message(FATAL_ERROR "check_layering: give -DSOURCE_DIR=<checkout> (and -DLINKS=<file>)")
+endif()
+if(NOT MAX_LINES)
+  set(MAX_LINES 600)
+endif()
+
+set(breaches "")
+macro(breach text)
+  list(APPEND breaches "${text}")
+endmacro()
+
+# ---- includes --------------------------------------------------------------------------------------------------
+# layer name, folders (relative to SOURCE_DIR), forbidden layers
+set(rule_core "core" "drivers,config,daemon,tools")
+set(rule_drivers "drivers" "daemon,tools")
+set(rule_config "config/src,config/include" "drivers,daemon,tools")
+set(rule_daemon "daemon" "tools")
+set(all_layers core drivers config daemon tools)
+set(files_checked 0)
+foreach(layer core drivers config daemon)
+  list(GET rule_${layer} 0 folders)
+  string(REPLACE "," ";" folders "${folders}")
+  list(GET rule_${layer} 1 forbidden)
+  string(REPLACE "," ";" forbidden "${forbidden}")
+  set(srcs "")
+  foreach(folder ${folders})
+    if(IS_DIRECTORY "${SOURCE_DIR}/${folder}")
+      file(GLOB_RECURSE found "${SOURCE_DIR}/${folder}/*.cpp" "${SOURCE_DIR}/${folder}/*.hpp"
+           "${SOURCE_DIR}/${folder}/*.h" "${SOURCE_DIR}/${folder}/*.c" "${SOURCE_DIR}/${folder}/*.idl")
+      list(APPEND srcs ${found})
+    endif()
+  endforeach()
+  foreach(src ${srcs})
+    math(EXPR files_checked "${files_checked} + 1")
+    file(RELATIVE_PATH rel "${SOURCE_DIR}" "${src}")
+    file(STRINGS "${src}" lines REGEX "^[ \t]*#[ \t]*include[ \t]*[<\"]")
+    foreach(line ${lines})
+      if(NOT line MATCHES "#[ \t]*include[ \t]*[<\"]([^>\"]+)[>\"]")
+        continue()
+      endif()
+      set(path "${CMAKE_MATCH_1}")
+      set(target_layer "")
+      if(path MATCHES "^liwo/([a-z]+)/")
+        set(target_layer "${CMAKE_MATCH_1}")
+      elseif(path MATCHES "(^|/)\\.\\./")
+        # A relative path out of the folder: the first layer folder it names.
+        foreach(l ${all_layers})
+          if(path MATCHES "(^|/)${l}/")
+            set(target_layer "${l}")
+            break()
+          endif()
+        endforeach()
+      endif()
+      if(target_layer AND target_layer IN_LIST forbidden)
+        breach("include: ${rel}: '${path}' (${layer} may not use ${target_layer})")
+      endif()
+    endforeach()
+  endforeach()
+endforeach()
+
+# ---- links -----------------------------------------------------------------------------------------------------
+set(link_targets "")
+if(LINKS)
+  if(NOT EXISTS "${LINKS}")
+    message(FATAL_ERROR "check_layering: ${LINKS} not found (configure the build first)")
+  endif()
+  file(STRINGS "${LINKS}" link_lines)
+  foreach(line ${link_lines})
+    if(line MATCHES "^([A-Za-z0-9_.:-]+)=(.*)$")
+      set(t "${CMAKE_MATCH_1}")
+      set(deps_raw "${CMAKE_MATCH_2}")
+      string(REPLACE "," ";" deps_raw "${deps_raw}")
+      set(deps "")
+      foreach(d ${deps_raw})
+        # CMake marks targets linked from another directory as NAME::@(id); $<LINK_ONLY:x> is x.
+        string(REGEX REPLACE "::@\\(.*\\)$" "" d "${d}")
+        string(REGEX REPLACE "^\\$<LINK_ONLY:(.*)>$" "\\1" d "${d}")
+        if(d)
+          list(APPEND deps "${d}")
+        endif()
+      endforeach()
+      set(direct_${t} "${deps}")
+      list(APPEND link_targets "${t}")
+    endif()
+  endforeach()
+  # Everything a target links, directly or through the project's own libraries.
+  function(closure target out)
+    set(seen "")
+    set(todo ${direct_${target}})
+    while(todo)
+      list(POP_FRONT todo d)
+      if(d IN_LIST seen)
+        continue()
+      endif()
+      list(APPEND seen "${d}")
+      if(DEFINED direct_${d})
+        list(APPEND todo ${direct_${d}})
+      endif()
+    endwhile()
+    set(${out} "${seen}" PARENT_SCOPE)
+  endfunction()
+  set(link_rules
+    "liwo_core:liwo_drivers,liwo_config,liwo_daemon,liwo_tools"
+    "liwo_drivers:liwo_daemon,liwo_tools"
+    "liwo_config:liwo_drivers,liwo_daemon,liwo_tools"
+    "liwo_daemon:liwo_tools"
+    "liwod:liwo_tools")
+  foreach(r ${link_rules})
+    string(REPLACE ":" ";" parts "${r}")
+    list(GET parts 0 t)
+    list(GET parts 1 bad)
+    string(REPLACE "," ";" bad "${bad}")
+    if(NOT DEFINED direct_${t})
+      continue()  # the target does not exist in this tree
+    endif()
+    closure(${t} all)
+    foreach(b ${bad})
+      if(b IN_LIST all)
+        string(REPLACE ";" ", " via "${direct_${t}}")
+        breach("link: ${t} links ${b} (directly or through: ${via})")
+      endif()
+    endforeach()
+  endforeach()
+  # liwo_config: liwo_core and yaml-cpp, nothing else (liwo_warnings is compile flags only).
+  if(DEFINED direct_liwo_config)
+    foreach(d ${direct_liwo_config})
+      if(NOT d MATCHES "^(liwo_core|yaml-cpp|yaml-cpp::yaml-cpp|liwo_warnings)$")
+        breach("link: liwo_config links ${d} (allowed: liwo_core, yaml-cpp)")
+      endif()
+    endforeach()
+  endif()
+endif()
+
+# ---- size ------------------------------------------------------------------------------------------------------
+set(longest 0)
+foreach(folder core drivers config daemon tools tests)
+  if(NOT IS_DIRECTORY "${SOURCE_DIR}/${folder}")
+    continue()
+  endif()
+  file(GLOB_RECURSE found "${SOURCE_DIR}/${folder}/*.cpp" "${SOURCE_DIR}/${folder}/*.hpp"
+       "${SOURCE_DIR}/${folder}/*.h" "${SOURCE_DIR}/${folder}/*.c")
+  foreach(src ${found})
+    file(READ "${src}" text)
+    string(REGEX MATCHALL "\n" newlines "${text}")
+    list(LENGTH newlines n)
+    if(n GREATER longest)
+      set(longest ${n})
+    endif()
+    if(n GREATER MAX_LINES)
+      file(RELATIVE_PATH rel "${SOURCE_DIR}" "${src}")
+      breach("size: ${rel} has ${n} lines (at most ${MAX_LINES})")
+    endif()
+  endforeach()
+endforeach()
+
+list(LENGTH link_targets n_links)
+if(breaches)
+  list(LENGTH breaches n)
+  string(REPLACE ";" "\n  " text "${breaches}")
+  message("check_layering: ${n} breach(es):\n  ${text}")
+  message(FATAL_ERROR "check_layering: failed")
+endif()
+message("check_layering: ok (${files_checked} files' includes, ${n_links} targets' links, longest source "
+        "${longest} lines)")
