@@ -1,0 +1,99 @@
+// liwod's config: the runtime sections (dds topics and domain, threads' scheduling and CPUs, logging).
+#include <unistd.h>
+
+#include <cctype>
+
+#include "config_reader.hpp"
+
+namespace liwo::daemon::config_detail {
+namespace {
+
+void readTopic(Reader& r, const YAML::Node& n, const std::string& key, std::string_view name, std::string& out) {
+  std::string s;
+  if (!r.readString(n, key, name, s)) return;
+  const bool chars_ok = std::all_of(s.begin(), s.end(), [](char ch) {
+    return std::isalnum(static_cast<unsigned char>(ch)) != 0 || ch == '_' || ch == '/';
+  });
+  if (!chars_ok || s.front() == '/' || s.back() == '/' || s.find("//") != std::string::npos)
+    r.error(Reader::join(key, name),
+            "must be like rt/liwo/odometry (letters, digits, '_', single '/'), got '" + s + "'");
+  else
+    out = s;
+}
+
+}  // namespace
+
+void readDds(Reader& r, const YAML::Node& n, const std::string& key, DdsConfig& c) {
+  if (!r.checkMap(n, key,
+                  {"domain", "odometry_topic", "pose_topic", "status_topic", "frame_id", "child_frame_id"}))
+    return;
+  r.readIntAs(n, key, "domain", 0, 230, c.domain);
+  readTopic(r, n, key, "odometry_topic", c.odometry_topic);
+  readTopic(r, n, key, "pose_topic", c.pose_topic);
+  readTopic(r, n, key, "status_topic", c.status_topic);
+  r.readString(n, key, "frame_id", c.frame_id);
+  r.readString(n, key, "child_frame_id", c.child_frame_id);
+  if (c.odometry_topic == c.pose_topic || c.odometry_topic == c.status_topic || c.pose_topic == c.status_topic)
+    r.error(key, "odometry_topic, pose_topic and status_topic must be different");
+}
+
+void readThreads(Reader& r, const YAML::Node& n, const std::string& key, ThreadsConfig& c) {
+  std::vector<std::string_view> allowed(kThreadNames.begin(), kThreadNames.end());
+  allowed.push_back("lock_memory");
+  if (!r.checkMap(n, key, allowed)) return;
+  r.readBool(n, key, "lock_memory", c.lock_memory);
+  const long ncpu = std::max(1L, sysconf(_SC_NPROCESSORS_CONF));
+  for (const auto& name : kThreadNames) {
+    const YAML::Node t = n[std::string(name)];
+    if (!t.IsDefined()) continue;
+    const std::string tk = Reader::join(key, name);
+    if (!r.checkMap(t, tk, {"priority", "cpus"})) continue;
+    ThreadConfig tc;
+    r.readIntAs(t, tk, "priority", 0, 99, tc.priority);
+    if (const YAML::Node cpus = t["cpus"]; cpus.IsDefined()) {
+      std::vector<YAML::Node> items;
+      if (cpus.IsSequence())
+        for (const auto& i : cpus) items.push_back(i);
+      else
+        items.push_back(cpus);
+      for (size_t i = 0; i < items.size(); ++i) {
+        long long cpu = 0;
+        const std::string ck = tk + ".cpus" + (cpus.IsSequence() ? "[" + std::to_string(i) + "]" : "");
+        if (!items[i].IsScalar() || !YAML::convert<long long>::decode(items[i], cpu))
+          r.error(ck, "must be a CPU number, got '" + Reader::describe(items[i]) + "'");
+        else if (cpu < 0 || cpu >= ncpu)
+          r.error(ck, "CPU " + std::to_string(cpu) + " does not exist here (CPUs 0.." + std::to_string(ncpu - 1) +
+                          ")");
+        else
+          tc.cpus.push_back(static_cast<int>(cpu));
+      }
+    }
+    c.by_name[std::string(name)] = tc;
+  }
+}
+
+void readLogging(Reader& r, const YAML::Node& n, const std::string& key, LoggingConfig& c) {
+  if (!r.checkMap(n, key, {"level", "latency_csv"})) return;
+  std::string level;
+  if (r.readString(n, key, "level", level)) {
+    static const std::vector<std::string_view> levels = {"trace", "debug",    "info", "warn",
+                                                         "error", "critical", "off"};
+    if (std::find(levels.begin(), levels.end(), level) == levels.end())
+      r.error(key + ".level", "must be one of " + joinNames(levels) + ", got '" + level + "'");
+    else
+      c.level = level;
+  }
+  std::filesystem::path csv;
+  if (r.readPath(n, key, "latency_csv", csv, false)) {
+    std::error_code ec;
+    const auto dir = csv.parent_path();
+    if (!std::filesystem::is_directory(dir, ec))
+      r.error(key + ".latency_csv", "folder does not exist: " + dir.string());
+    else if (std::filesystem::is_directory(csv, ec))
+      r.error(key + ".latency_csv", "is a folder, expected a file path");
+    else
+      c.latency_csv = csv;
+  }
+}
+
+}  // namespace liwo::daemon::config_detail
