@@ -40,7 +40,7 @@ endif()
 # Real recorded data lives beside the checkout (../shared/data); tests read it from there.
 set(LIWO_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Folder of the shared real recordings")
 
-# Layers, lowest first; a folder uses only those above it (README "Architecture", test layering.check).
+# Layers, lowest first (which may use which: README "Architecture", checked by the test layering.check).
 add_subdirectory(core)
 add_subdirectory(drivers)
 add_subdirectory(config)

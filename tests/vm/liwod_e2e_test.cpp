@@ -3,7 +3,7 @@
 // process takes the odometry over DDS. Run by tests/vm/run-in-vm.sh: on this host's vcan0 where it has one,
 // otherwise everything (liwod, replay, reader) runs together inside the QEMU guest.
 //
-// Sizing under QEMU TCG (measured, README "Measured numbers"): the emulated CPU is ~17x slower than native, so
+// Sizing under QEMU TCG (measured, docs/measurements.md): the emulated CPU is ~17x slower than native, so
 // the default estimator (~35 ms of CPU per sweep natively) cannot run at 10 Hz there. The first test replays at
 // 1x, the second at 0.5x with the recorded sensor times (for liwod's clock-rate model; its deadline is the same).
 // In the guest (LIWO_VM_GUEST=1) the estimator gets a lighter map search (100 keypoints, coarser

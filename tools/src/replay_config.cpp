@@ -111,7 +111,7 @@ std::string liwodConfigYaml(const RecordingManifest& m, const std::filesystem::p
   if (imu) {
     // The estimator's tuned noise, as liwo-run uses on the same recording: one recording, one answer. The
     // recording's densities (the sensor's own white noise) are too stiff for it: unmodelled vibration and
-    // discretisation cost solver iterations without gaining accuracy (README "Latency").
+    // discretisation cost solver iterations without gaining accuracy (docs/measurements.md "Latency").
     const ImuWheelNoise tuned;
     y += fmt::format("# the recording's IMU densities: acc {}, gyro {}, acc bias walk {}, gyro bias walk {}\n",
                      num(m.imu.acc_noise_density), num(m.imu.gyro_noise_density), num(m.imu.acc_bias_random_walk),
