@@ -16,7 +16,7 @@
 
 #include "liwo/core/estimator.hpp"
 #include "liwo/core/output_frame.hpp"
-#include "liwo/tools/estimator_config_yaml.hpp"
+#include "liwo/config/estimator_config_yaml.hpp"
 #include "liwo/tools/import.hpp"
 #include "liwo/tools/kitti.hpp"
 #include "liwo/tools/recording_reader.hpp"
@@ -147,7 +147,7 @@ int main(int argc, char** argv) {
 
   liwo::EstimatorConfig cfg;
   try {
-    if (!config_file.empty()) cfg = liwo::tools::loadEstimatorConfig(config_file);
+    if (!config_file.empty()) cfg = liwo::config::loadEstimatorConfig(config_file);
   } catch (const std::exception& e) {
     fmt::print(stderr, "liwo-run: config error: {}\n", e.what());
     return 2;
