@@ -6,7 +6,9 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <vector>
 #include <string>
 
 #include "liwo/core/estimator.hpp"
@@ -16,7 +18,10 @@
 #include "liwo/tools/metrics.hpp"
 #include "liwo/tools/recording_reader.hpp"
 #include "liwo/tools/sim_config.hpp"
+#include "liwo/tools/kaist.hpp"
 #include "liwo/tools/sim_recorder.hpp"
+#include "liwo/tools/sim_scene.hpp"
+#include "liwo/tools/sim_trajectory.hpp"
 #include "test_data.hpp"
 
 namespace liwo {
@@ -114,8 +119,83 @@ TEST_P(KaistPaths, NativeAndImportedGiveTheSameTrajectory) {
   EXPECT_LE(std::abs(ate_imported - ate_native), std::max(0.1 * ate_native, 0.005));
 }
 
+// Each KAIST point's time, with the true motion, puts it on the true surface: the ray from where the LiDAR was at
+// that time, along the point's direction, hits the scene at the point's range. A wrong convention (the stamp
+// taken as the scan's start, or the last degree timed at the start) puts the LiDAR up to a metre elsewhere.
+struct SurfaceMiss {
+  double median_m = 0.0;
+  double share_over_10cm = 0.0;
+};
+SurfaceMiss missOnTrueSurfaces(const Sweep& sweep, const sim::SimConfig& scene_cfg, const Eigen::Isometry3d& T_il,
+                               int64_t time_shift_ns) {
+  const sim::Trajectory traj(scene_cfg.trajectory, scene_cfg.geometry.ground, 30.0);
+  sim::Scene scene(scene_cfg.geometry);
+  std::vector<double> miss;
+  for (const Point& p : sweep.points) {
+    const double r = p.xyz().norm();
+    if (r < 2.0 || r > 40.0) continue;  // far grazing ground magnifies the 0.01-deg azimuth steps of the packets
+    const sim::TrajectorySample s =
+        traj.sample(1e-9 * static_cast<double>(p.t_ns + time_shift_ns - sim::kSimEpochNs));
+    const Eigen::Vector3d o = s.p + s.R * T_il.translation();
+    const Eigen::Vector3d d = s.R * T_il.linear() * p.xyz() / r;
+    const auto h = scene.cast(o, d, 0.0, 120.0);
+    miss.push_back(h ? std::abs(h->range_m - r) : r);
+  }
+  SurfaceMiss out;
+  if (miss.empty()) return out;
+  std::nth_element(miss.begin(), miss.begin() + static_cast<std::ptrdiff_t>(miss.size() / 2), miss.end());
+  out.median_m = miss[miss.size() / 2];
+  out.share_over_10cm = static_cast<double>(std::count_if(miss.begin(), miss.end(), [](double m) { return m > 0.1; })) /
+                        static_cast<double>(miss.size());
+  return out;
+}
+
+TEST(KaistDeskew, PointTimesPutTheScanOnTheTrueSurfaces) {
+  const fs::path dir = fs::temp_directory_path() / ("liwo_deskew_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  sim::SimConfig scene = sim::loadScene("urban_loop");
+  scene.lidar.rpm = 599.4;
+  sim::SimOptions o;
+  o.seed = 4;
+  o.duration_s = 16.0;
+  o.noise = false;  // exact ranges: what is left is the time (and the packets' quantisation)
+  o.out_dir = dir / "sim";
+  o.dbc_path = test::sourceDir() / "config/dbc/liwo_wheel.dbc";
+  o.generator = "test";
+  sim::runSimulation(scene, o);
+  kaist::LayoutWriterOptions ko;
+  ko.first_azimuth_deg = 12.9;
+  kaist::writeKaistLayout(dir / "sim", dir / "kaist", ko);
+  const Eigen::Isometry3d T_il = scene.lidar.T_imu_lidar;
+  std::vector<fs::path> bins;
+  for (const auto& e : fs::directory_iterator(dir / "kaist/sensor_data/VLP_left")) bins.push_back(e.path());
+  std::sort(bins.begin(), bins.end());
+  ASSERT_GT(bins.size(), 150u);
+  int checked = 0;
+  for (const std::size_t k : {std::size_t{120}, std::size_t{140}, bins.size() - 2}) {  // driving at several m/s
+    kaist::VelodyneBinInfo info;
+    const Sweep sweep = kaist::readVelodyneBin(bins[k], {}, &info);
+    EXPECT_TRUE(info.firing_order);
+    const SurfaceMiss right = missOnTrueSurfaces(sweep, scene, T_il, 0);
+    const SurfaceMiss stamp_as_start = missOnTrueSurfaces(sweep, scene, T_il, 100'000'000);
+    std::printf("scan %zu: median miss %.4f m, %.3f %% over 10 cm; stamp taken as the start: %.4f m, %.2f %%\n", k,
+                right.median_m, 100 * right.share_over_10cm, stamp_as_start.median_m,
+                100 * stamp_as_start.share_over_10cm);
+    EXPECT_LT(right.median_m, 0.01) << bins[k];
+    EXPECT_LT(right.share_over_10cm, 0.002) << bins[k];  // the last degree mistimed would be 0.28 %
+    EXPECT_GT(stamp_as_start.median_m, 3 * right.median_m + 0.02);
+    ++checked;
+  }
+  EXPECT_EQ(checked, 3);
+  fs::remove_all(dir);
+}
+
 INSTANTIATE_TEST_SUITE_P(StartAndPeriod, KaistPaths,
-                         ::testing::Values(Case{599.4, 12.9}, Case{600.6, 187.3}, Case{599.9, 359.6}));
+                         ::testing::Values(Case{599.4, 12.9}, Case{600.6, 187.3}, Case{599.9, 359.6}),
+                         [](const ::testing::TestParamInfo<Case>& i) {
+                           return "rpm" + std::to_string(static_cast<int>(i.param.rpm * 10)) + "_from" +
+                                  std::to_string(static_cast<int>(i.param.first_azimuth_deg * 10)) + "ddeg";
+                         });
 
 }  // namespace
 }  // namespace liwo
