@@ -120,8 +120,8 @@ TEST_P(KaistPaths, NativeAndImportedGiveTheSameTrajectory) {
 }
 
 // Each KAIST point's time, with the true motion, puts it on the true surface: the ray from where the LiDAR was at
-// that time, along the point's direction, hits the scene at the point's range. A wrong convention (the stamp
-// taken as the scan's start, or the last degree timed at the start) puts the LiDAR up to a metre elsewhere.
+// that time, along the point's direction, hits the scene at the point's range. A wrong convention (e.g. the stamp
+// taken as the scan's start) puts the LiDAR up to a metre elsewhere.
 struct SurfaceMiss {
   double median_m = 0.0;
   double share_over_10cm = 0.0;
@@ -181,9 +181,10 @@ TEST(KaistDeskew, PointTimesPutTheScanOnTheTrueSurfaces) {
     std::printf("scan %zu: median miss %.4f m, %.3f %% over 10 cm; stamp taken as the start: %.4f m, %.2f %%\n", k,
                 right.median_m, 100 * right.share_over_10cm, stamp_as_start.median_m,
                 100 * stamp_as_start.share_over_10cm);
-    EXPECT_LT(right.median_m, 0.01) << bins[k];
-    EXPECT_LT(right.share_over_10cm, 0.002) << bins[k];  // the last degree mistimed would be 0.28 %
-    EXPECT_GT(stamp_as_start.median_m, 3 * right.median_m + 0.02);
+    EXPECT_LT(right.median_m, 0.005) << bins[k];
+    EXPECT_LT(right.share_over_10cm, 0.002) << bins[k];
+    // Walls along the road hide a shift along it; what faces the car does not (about a fifth of the points).
+    EXPECT_GT(stamp_as_start.share_over_10cm, 0.05) << bins[k];
     ++checked;
   }
   EXPECT_EQ(checked, 3);
