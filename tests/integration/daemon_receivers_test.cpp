@@ -2,6 +2,9 @@
 // datagrams, and what comes out of the pipeline inlets must equal what RecordingReader decodes from the same
 // pcap (exactly), with malformed and foreign datagrams counted and a prompt stop.
 #include <gtest/gtest.h>
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -76,8 +79,27 @@ namespace {
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
-uint16_t testPort(int offset) {
-  return static_cast<uint16_t>(40000 + ::getpid() % 10000 + offset * 10);
+// Two consecutive free UDP ports on 127.0.0.1 (lidar, imu), found by binding: a fixed pid-based number could be
+// another process's ephemeral port and fail "Address already in use" under a parallel ctest.
+uint16_t freePortPair() {
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    const int a = ::socket(AF_INET, SOCK_DGRAM, 0), b = ::socket(AF_INET, SOCK_DGRAM, 0);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    socklen_t len = sizeof addr;
+    uint16_t port = 0;
+    if (::bind(a, reinterpret_cast<sockaddr*>(&addr), sizeof addr) == 0 &&
+        ::getsockname(a, reinterpret_cast<sockaddr*>(&addr), &len) == 0) {
+      port = ntohs(addr.sin_port);
+      addr.sin_port = htons(static_cast<uint16_t>(port + 1));
+      if (port >= 65535 || ::bind(b, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) port = 0;
+    }
+    ::close(a);
+    ::close(b);
+    if (port != 0) return port;
+  }
+  return static_cast<uint16_t>(40000 + ::getpid() % 10000);
 }
 
 struct RemoveRecording : ::testing::Environment {
@@ -121,18 +143,18 @@ std::vector<Datagram> readPcap(const fs::path& file) {
   return out;
 }
 
-Config rxConfig(const RecordingManifest& m, int port_offset) {
+Config rxConfig(const RecordingManifest& m) {
   Config c;
   c.mode = Mode::kLio;
   c.lidar.model = m.lidar.model;
   c.lidar.return_mode = ReturnMode::kDual;  // keep every return, as RecordingReader does
   c.lidar.bind_address = "127.0.0.1";
-  c.lidar.port = testPort(port_offset);
+  c.lidar.port = freePortPair();
   c.lidar.allowed_source = "127.0.0.1";
   c.lidar.time_offset_ns = m.lidar.time_offset_ns;
   c.imu.enabled = true;
   c.imu.bind_address = "127.0.0.1";
-  c.imu.port = static_cast<uint16_t>(testPort(port_offset) + 1);
+  c.imu.port = static_cast<uint16_t>(c.lidar.port + 1);
   c.imu.allowed_source = "127.0.0.1";
   c.imu.time_offset_ns = m.imu.time_offset_ns;
   return c;
@@ -242,7 +264,7 @@ TEST(DaemonReceivers, SweepsAndImuEqualTheRecordingReader) {
   RecordingReader reader(recording());
   const RecordingManifest& m = reader.manifest();
   const std::vector<Datagram> pcap = readPcap(resolveInRecording(reader.manifestPath(), m.lidar_imu_pcap));
-  Rig rig(rxConfig(m, 0));
+  Rig rig(rxConfig(m));
   rig.start();
   UdpSender to_lidar("127.0.0.1", rig.cfg.lidar.port);
   UdpSender to_imu("127.0.0.1", rig.cfg.imu.port);
@@ -341,7 +363,7 @@ TEST(DaemonReceivers, MalformedAndForeignDatagramsAreCountedNotPassedOn) {
   ASSERT_EQ(lidar_packets.size(), 3u);
   ASSERT_EQ(imu_datagrams.size(), 4u);
 
-  Rig rig(rxConfig(m, 1));
+  Rig rig(rxConfig(m));
   rig.start();
   UdpSender to_lidar("127.0.0.1", rig.cfg.lidar.port);
   UdpSender to_imu("127.0.0.1", rig.cfg.imu.port);
@@ -392,7 +414,7 @@ TEST(DaemonReceivers, MalformedAndForeignDatagramsAreCountedNotPassedOn) {
 // continuous, and each step is counted.
 TEST(DaemonReceivers, ImuLossAndClockJumpsAreCountedAndTheClockStaysContinuous) {
   RecordingReader reader(recording());
-  Rig rig(rxConfig(reader.manifest(), 1));
+  Rig rig(rxConfig(reader.manifest()));
   rig.start();
   UdpSender to_imu("127.0.0.1", rig.cfg.imu.port);
   constexpr int64_t kHour = 3'600'000'000'000;
@@ -440,7 +462,7 @@ TEST(DaemonReceivers, ImuLossAndClockJumpsAreCountedAndTheClockStaysContinuous) 
 }
 
 TEST(DaemonReceivers, StopsPromptlyWhenIdle) {
-  Config c = rxConfig(RecordingManifest{}, 2);
+  Config c = rxConfig(RecordingManifest{});
   Rig rig(c);
   rig.start();
   std::this_thread::sleep_for(120ms);  // both receivers are inside their poll wait now
@@ -448,7 +470,7 @@ TEST(DaemonReceivers, StopsPromptlyWhenIdle) {
 }
 
 TEST(DaemonReceivers, OpeningFailuresNameTheKey) {
-  Config c = rxConfig(RecordingManifest{}, 3);
+  Config c = rxConfig(RecordingManifest{});
   SensorClock clock;
   LidarReceiver first(c, clock);
   EXPECT_EQ(first.port(), c.lidar.port);

@@ -284,6 +284,13 @@ TEST_F(ReplayRecording, PrintedConfigDescribesTheRecording) {
   EXPECT_EQ(lio["mode"].as<std::string>(), "lio");
   EXPECT_FALSE(lio["sensors"]["can"].IsDefined());
   EXPECT_FALSE(lio["extrinsics"]["T_imu_wheel"].IsDefined());
+  // Without wheels liwod still publishes the recording's vehicle frame (its ground truth's), not the IMU.
+  ASSERT_TRUE(lio["extrinsics"]["T_imu_vehicle"].IsDefined());
+  EXPECT_NEAR(lio["extrinsics"]["T_imu_vehicle"]["xyz"][2].as<double>(), m.wheel.T_imu_wheel.translation().z(), 1e-9);
+  RecordingManifest mv = m;
+  mv.T_imu_vehicle = Eigen::Isometry3d(Eigen::Translation3d(0.1, 0.0, -1.5));
+  const YAML::Node lv = YAML::Load(liwodConfigYaml(mv, dir_ / "manifest.yaml", pc));
+  EXPECT_NEAR(lv["extrinsics"]["T_imu_vehicle"]["xyz"][2].as<double>(), -1.5, 1e-9);
   EXPECT_EQ(sourceAddressFor("127.0.0.1"), "127.0.0.1");
   EXPECT_EQ(sourceAddressFor("not-an-address"), "");
 }

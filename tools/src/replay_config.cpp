@@ -108,6 +108,8 @@ std::string liwodConfigYaml(const RecordingManifest& m, const std::filesystem::p
   y += "extrinsics:\n";
   y += fmt::format("  T_imu_lidar: {}\n", transform(m.lidar.T_imu_lidar));
   if (wheel) y += fmt::format("  T_imu_wheel: {}\n", transform(m.wheel.T_imu_wheel));
+  // Odometry is of the vehicle frame, the recording's ground truth's, in every mode (also without wheels).
+  y += fmt::format("  T_imu_vehicle: {}\n", transform(m.T_imu_vehicle.value_or(m.wheel.T_imu_wheel)));
   if (imu) {
     // The estimator's tuned noise, as liwo-run uses on the same recording: one recording, one answer. The
     // recording's densities (the sensor's own white noise) are too stiff for it: unmodelled vibration and
