@@ -1,8 +1,8 @@
 // One drive, one trajectory: a simulated drive written in the KAIST layout (scans cut by time, beginning at any
 // azimuth, the sensor turning in 99.9-100.1 ms) gives the same trajectory read natively (liwo-run --format
 // kaist) and imported into a recording (liwo-import, then the recording reader liwo-run and liwo-replay use),
-// both in the vehicle frame against the dataset's own ground truth. Issue #19: before, the import path made
-// 3 ms fragments and double rotations of these scans (1.7 m ATE for a 4.5 cm drive).
+// both in the vehicle frame against the dataset's own ground truth; both cut rotations at 0 deg. Issue #19:
+// before, the import path made 3 ms fragments and double rotations of these scans (1.7 m ATE for a 4.5 cm drive).
 #include <gtest/gtest.h>
 #include <unistd.h>
 

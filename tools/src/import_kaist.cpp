@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 
 #include "liwo/tools/import.hpp"
@@ -36,6 +37,84 @@ eval::Trajectory vehicleGroundTruth(const std::vector<kaist::GlobalPose>& poses)
   }
   return gt;
 }
+
+// The scans re-cut into rotations where the clockwise azimuth wraps through 0 (straight ahead), as the sweep
+// assembler cuts a recording's packets: the scan files begin wherever the driver cut them, so without this the
+// native and the imported paths would estimate different sweeps of the same drive. Files not in firing order
+// (docs/datasets.md) cannot be re-cut and stay one sweep each.
+class RotationCutter {
+ public:
+  explicit RotationCutter(std::shared_ptr<std::vector<std::pair<int64_t, fs::path>>> files)
+      : files_(std::move(files)) {}
+
+  bool next(Sweep& out) {
+    if (pending_file_) {
+      out = std::move(*pending_file_);
+      pending_file_.reset();
+      out.seq = seq_++;
+      return true;
+    }
+    for (;;) {
+      while (pos_ < buffer_.points.size()) {
+        const Point& p = buffer_.points[pos_];
+        const double az = clockwiseDeg(p);
+        const bool wrapped = have_prev_ && az + 180.0 < prev_az_;
+        prev_az_ = az;
+        have_prev_ = true;
+        if (wrapped && !current_.points.empty()) return emit(out);
+        current_.points.push_back(p);
+        ++pos_;
+      }
+      if (file_ >= files_->size()) {
+        if (current_.points.empty()) return false;
+        return emit(out);
+      }
+      kaist::VelodyneBinInfo info;
+      buffer_ = kaist::readVelodyneBin((*files_)[file_++].second, {}, &info);
+      pos_ = 0;
+      if (!info.firing_order) {  // one sweep per file, as the reader timed it
+        if (!current_.points.empty()) {
+          pending_file_ = std::move(buffer_);
+          buffer_ = {};
+          have_prev_ = false;
+          return emit(out);
+        }
+        out = std::move(buffer_);
+        buffer_ = {};
+        out.seq = seq_++;
+        have_prev_ = false;
+        return true;
+      }
+    }
+  }
+
+ private:
+  static double clockwiseDeg(const Point& p) {
+    const double a = -std::atan2(static_cast<double>(p.y), static_cast<double>(p.x)) * 180.0 / M_PI;
+    return a < 0.0 ? a + 360.0 : a;
+  }
+  bool emit(Sweep& out) {
+    out = Sweep{};
+    out.points = std::move(current_.points);
+    current_.points.clear();
+    out.t_begin_ns = INT64_MAX;
+    out.t_end_ns = INT64_MIN;
+    for (const Point& p : out.points) {
+      out.t_begin_ns = std::min(out.t_begin_ns, p.t_ns);
+      out.t_end_ns = std::max(out.t_end_ns, p.t_ns);
+    }
+    out.seq = seq_++;
+    return true;
+  }
+
+  std::shared_ptr<std::vector<std::pair<int64_t, fs::path>>> files_;
+  std::size_t file_ = 0, pos_ = 0;
+  Sweep buffer_, current_;
+  std::optional<Sweep> pending_file_;
+  double prev_az_ = 0.0;
+  bool have_prev_ = false;
+  uint64_t seq_ = 0;
+};
 
 }  // namespace
 
@@ -108,13 +187,8 @@ Dataset openKaistDataset(const fs::path& dir) {
   if (files->empty()) throw std::runtime_error(vlp.string() + ": no <stamp_ns>.bin files");
   std::sort(files->begin(), files->end());
   ds.sweep_count = files->size();
-  auto next = std::make_shared<std::size_t>(0);
-  ds.next_sweep = [files, next](Sweep& out) {
-    if (*next >= files->size()) return false;
-    out = kaist::readVelodyneBin((*files)[*next].second);
-    out.seq = (*next)++;
-    return true;
-  };
+  auto cutter = std::make_shared<RotationCutter>(files);
+  ds.next_sweep = [cutter](Sweep& out) { return cutter->next(out); };
   return ds;
 }
 
