@@ -16,6 +16,7 @@
 #include "liwo/tools/import.hpp"
 #include "liwo/tools/kaist_writer.hpp"
 #include "liwo/tools/metrics.hpp"
+#include "liwo/tools/nclt_writer.hpp"
 #include "liwo/tools/recording_reader.hpp"
 #include "liwo/tools/sim_config.hpp"
 #include "liwo/tools/kaist.hpp"
@@ -116,6 +117,56 @@ TEST_P(KaistPaths, NativeAndImportedGiveTheSameTrajectory) {
               static_cast<unsigned long long>(st.partial));
   EXPECT_LT(ate_native, 0.05);
   // Within 10 %, or 5 mm where both are a centimetre (the two paths cut rotations at different azimuths).
+  EXPECT_LE(std::abs(ate_imported - ate_native), std::max(0.1 * ate_native, 0.005));
+}
+
+// The same for NCLT: a simulated HDL-32E drive (its LiDAR where NCLT's sits) in the NCLT layout, read natively
+// (velodyne_hits.bin with per-packet times) and imported; lio, as NCLT's wheel file is the Segway's.
+TEST(NcltPaths, NativeAndImportedGiveTheSameTrajectory) {
+  const fs::path dir = fs::temp_directory_path() / ("liwo_paths_nclt_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  sim::SimConfig scene = sim::loadScene("hills");
+  scene.lidar.rpm = 600.6;
+  scene.lidar.T_imu_lidar = import::ncltTImuLidar();
+  sim::SimOptions o;
+  o.seed = 5;
+  o.duration_s = 25.0;
+  o.out_dir = dir / "sim";
+  o.dbc_path = test::sourceDir() / "config/dbc/liwo_wheel.dbc";
+  o.generator = "test";
+  sim::runSimulation(scene, o);
+  const nclt::LayoutWriterStats ns = nclt::writeNcltLayout(dir / "sim", dir / "nclt");
+  ASSERT_GT(ns.packets, 10000u);
+  EXPECT_EQ(ns.out_of_range, 0u);
+
+  import::Dataset ds = import::openNcltDataset(dir / "nclt");
+  EstimatorConfig cfg;
+  cfg.mode = Mode::kLio;
+  cfg.extrinsics.T_imu_lidar = ds.T_imu_lidar;
+  cfg.extrinsics.T_imu_wheel = ds.T_imu_wheel;
+  cfg.extrinsics.T_imu_vehicle = ds.T_imu_vehicle;
+  const PathRun native = runEstimator(cfg, ds.imu, ds.wheel, [&](Sweep& s) { return ds.next_sweep(s); });
+  const eval::Trajectory gt = ds.ground_truth;
+
+  import::Dataset ds2 = import::openNcltDataset(dir / "nclt");
+  import::writeRecording(ds2, dir / "rec", test::sourceDir() / "config/dbc/liwo_wheel.dbc", "test");
+  RecordingReader rec(dir / "rec");
+  EstimatorConfig cfg2 = cfg;
+  cfg2.extrinsics = recordingExtrinsics(rec.manifest());
+  const PathRun imported = runEstimator(cfg2, rec.imu(), rec.wheel(), [&](Sweep& s) { return rec.nextSweep(s); });
+  const auto& st = rec.stats().sweeps;
+  fs::remove_all(dir);
+
+  EXPECT_GE(static_cast<double>(st.complete), 0.99 * static_cast<double>(st.complete + st.partial))
+      << st.complete << " complete, " << st.partial << " partial";
+  EXPECT_NEAR(static_cast<double>(imported.sweeps), static_cast<double>(native.sweeps), 2.0)
+      << imported.sweeps << " imported, " << native.sweeps << " native sweeps";
+  const double ate_native = eval::evaluate(gt, native.traj, eval::EvalOptions{}).ate.trans_m.rmse;
+  const double ate_imported = eval::evaluate(gt, imported.traj, eval::EvalOptions{}).ate.trans_m.rmse;
+  std::printf("NCLT layout, HDL-32E at 600.6 rpm: native %.4f m, imported %.4f m (%llu complete, %llu partial)\n",
+              ate_native, ate_imported, static_cast<unsigned long long>(st.complete),
+              static_cast<unsigned long long>(st.partial));
+  EXPECT_LT(ate_native, 0.1);
   EXPECT_LE(std::abs(ate_imported - ate_native), std::max(0.1 * ate_native, 0.005));
 }
 

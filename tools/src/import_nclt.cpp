@@ -85,14 +85,15 @@ struct HitsSweeps {
     bool any = false;
     nclt::VelodynePacket pk;
     while (true) {
-      if (pending) {
+      if (pending) {  // already timed when it was read
         pk = std::move(*pending);
         pending.reset();
       } else if (!reader.next(pk)) {
         break;
+      } else {
+        if (pk.points.empty()) continue;
+        timeHitsByAzimuth(pk);
       }
-      if (pk.points.empty()) continue;
-      timeHitsByAzimuth(pk);
       const double az = clockwiseAzimuthDeg(pk.points.front());
       const bool wrapped = last_az >= 0.0 && az + 180.0 < last_az;
       last_az = az;
