@@ -120,6 +120,13 @@ TEST_P(KaistPaths, NativeAndImportedGiveTheSameTrajectory) {
   EXPECT_LE(std::abs(ate_imported - ate_native), std::max(0.1 * ate_native, 0.005));
 }
 
+struct SurfaceMiss {
+  double median_m = 0.0;
+  double share_over_10cm = 0.0;
+};
+SurfaceMiss missOnTrueSurfaces(const Sweep& sweep, const sim::SimConfig& scene_cfg, const Eigen::Isometry3d& T_il,
+                               int64_t time_shift_ns);
+
 // The same for NCLT: a simulated HDL-32E drive (its LiDAR where NCLT's sits) in the NCLT layout, read natively
 // (velodyne_hits.bin with per-packet times) and imported; lio, as NCLT's wheel file is the Segway's.
 TEST(NcltPaths, NativeAndImportedGiveTheSameTrajectory) {
@@ -145,8 +152,22 @@ TEST(NcltPaths, NativeAndImportedGiveTheSameTrajectory) {
   cfg.extrinsics.T_imu_lidar = ds.T_imu_lidar;
   cfg.extrinsics.T_imu_wheel = ds.T_imu_wheel;
   cfg.extrinsics.T_imu_vehicle = ds.T_imu_vehicle;
-  const PathRun native = runEstimator(cfg, ds.imu, ds.wheel, [&](Sweep& s) { return ds.next_sweep(s); });
+  // Per-point times (packet time + azimuth): sweep 100 (about 10 s in, driving) on the true surfaces.
+  std::vector<Sweep> kept;
+  const PathRun native = runEstimator(cfg, ds.imu, ds.wheel, [&](Sweep& s) {
+    const bool more = ds.next_sweep(s);
+    if (more && s.seq == 100) kept.push_back(s);
+    return more;
+  });
   const eval::Trajectory gt = ds.ground_truth;
+  ASSERT_EQ(kept.size(), 1u);
+  const SurfaceMiss right = missOnTrueSurfaces(kept[0], scene, scene.lidar.T_imu_lidar, 0);
+  const SurfaceMiss shifted = missOnTrueSurfaces(kept[0], scene, scene.lidar.T_imu_lidar, 100'000'000);
+  std::printf("NCLT sweep 100: %.3f %% of points over 10 cm off the true surfaces (median %.4f m, range noise "
+              "on); 100 ms later: %.2f %%\n",
+              100 * right.share_over_10cm, right.median_m, 100 * shifted.share_over_10cm);
+  EXPECT_LT(right.share_over_10cm, 0.01);
+  EXPECT_GT(shifted.share_over_10cm, 5 * right.share_over_10cm + 0.02);
 
   import::Dataset ds2 = import::openNcltDataset(dir / "nclt");
   import::writeRecording(ds2, dir / "rec", test::sourceDir() / "config/dbc/liwo_wheel.dbc", "test");
@@ -173,10 +194,6 @@ TEST(NcltPaths, NativeAndImportedGiveTheSameTrajectory) {
 // Each KAIST point's time, with the true motion, puts it on the true surface: the ray from where the LiDAR was at
 // that time, along the point's direction, hits the scene at the point's range. A wrong convention (e.g. the stamp
 // taken as the scan's start) puts the LiDAR up to a metre elsewhere.
-struct SurfaceMiss {
-  double median_m = 0.0;
-  double share_over_10cm = 0.0;
-};
 SurfaceMiss missOnTrueSurfaces(const Sweep& sweep, const sim::SimConfig& scene_cfg, const Eigen::Isometry3d& T_il,
                                int64_t time_shift_ns) {
   const sim::Trajectory traj(scene_cfg.trajectory, scene_cfg.geometry.ground, 30.0);
