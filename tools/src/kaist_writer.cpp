@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "liwo/drivers/pcap_file.hpp"
+#include "liwo/tools/output_file.hpp"
 #include "liwo/drivers/velodyne_decoder.hpp"
 #include "liwo/tools/recording.hpp"
 #include "liwo/tools/recording_reader.hpp"
@@ -21,19 +22,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::ofstream openOut(const fs::path& p) {
-  std::ofstream f(p, std::ios::binary);
-  if (!f) throw std::runtime_error(p.string() + ": cannot open for writing");
-  return f;
-}
-
-void close(std::ofstream& f, const fs::path& p) {
-  f.flush();
-  if (!f) throw std::runtime_error(p.string() + ": write failed");
-}
+using tools::closeOutputFile;
+using tools::openOutputFile;
 
 void writeExtrinsic(const fs::path& p, const Eigen::Isometry3d& T, const char* what) {
-  std::ofstream f = openOut(p);
+  std::ofstream f = openOutputFile(p);
   const Eigen::Matrix3d R = T.linear();
   const Eigen::Vector3d ypr = R.eulerAngles(2, 1, 0);
   f << "# " << what << " extrinsic calibration parameter (written by liwo from a recording)\n";
@@ -41,7 +34,7 @@ void writeExtrinsic(const fs::path& p, const Eigen::Isometry3d& T, const char* w
   f << fmt::format("R: {:.12f} {:.12f} {:.12f} {:.12f} {:.12f} {:.12f} {:.12f} {:.12f} {:.12f}\n", R(0, 0), R(0, 1),
                    R(0, 2), R(1, 0), R(1, 1), R(1, 2), R(2, 0), R(2, 1), R(2, 2));
   f << fmt::format("T: {:.9f} {:.9f} {:.9f}\n", T.translation().x(), T.translation().y(), T.translation().z());
-  close(f, p);
+  closeOutputFile(f, p);
 }
 
 double wrap360(double deg) {
@@ -68,19 +61,19 @@ LayoutWriterStats writeKaistLayout(const fs::path& recording_dir, const fs::path
   writeExtrinsic(cal / "Vehicle2IMU.txt", T_vehicle_imu, "Vehicle to IMU");
   writeExtrinsic(cal / "Vehicle2LeftVLP.txt", T_vehicle_imu * m.lidar.T_imu_lidar, "Vehicle to left Velodyne");
   {
-    std::ofstream f = openOut(cal / "EncoderParameter.txt");
+    std::ofstream f = openOutputFile(cal / "EncoderParameter.txt");
     f << "# Encoder calibrated parameter (written by liwo from a recording)\n";
     f << fmt::format("Encoder resolution: {}\nEncoder left wheel diameter: {:.9f}\n", opt.encoder_resolution,
                      m.wheel.diameter_left_m);
     f << fmt::format("Encoder right wheel diameter: {:.9f}\nEncoder wheel base: {:.9f}\n", m.wheel.diameter_right_m,
                      m.wheel.track_width_m);
-    close(f, cal / "EncoderParameter.txt");
+    closeOutputFile(f, cal / "EncoderParameter.txt");
   }
 
   std::vector<std::pair<int64_t, const char*>> stamps;  // data_stamp.csv
   {
     const fs::path p = sd / "xsens_imu.csv";
-    std::ofstream f = openOut(p);
+    std::ofstream f = openOutputFile(p);
     for (const ImuSample& s : rec.imu()) {
       // Orientation columns are the Xsens filter's output, which liwo does not read: identity.
       f << fmt::format("{},0,0,0,1,0,0,0,{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},0,0,0\n", s.t_ns,
@@ -89,12 +82,12 @@ LayoutWriterStats writeKaistLayout(const fs::path& recording_dir, const fs::path
       stamps.emplace_back(s.t_ns, "imu");
       ++st.imu_samples;
     }
-    close(f, p);
+    closeOutputFile(f, p);
   }
   {
     // Cumulative counts from the decoded speeds, with the fractional count carried so that nothing is lost.
     const fs::path p = sd / "encoder.csv";
-    std::ofstream f = openOut(p);
+    std::ofstream f = openOutputFile(p);
     const double left_m = M_PI * m.wheel.diameter_left_m / opt.encoder_resolution;
     const double right_m = M_PI * m.wheel.diameter_right_m / opt.encoder_resolution;
     double left = 0.0, right = 0.0;
@@ -110,7 +103,7 @@ LayoutWriterStats writeKaistLayout(const fs::path& recording_dir, const fs::path
       stamps.emplace_back(w[i].t_ns, "encoder");
       ++st.encoder_samples;
     }
-    close(f, p);
+    closeOutputFile(f, p);
   }
 
   // LiDAR: decoded points in firing order, cut into scans by time.
@@ -127,12 +120,12 @@ LayoutWriterStats writeKaistLayout(const fs::path& recording_dir, const fs::path
     if (scan.empty()) return;
     const int64_t stamp = scan.back().t_ns;
     const fs::path p = vlp / fmt::format("{}.bin", stamp);
-    std::ofstream f = openOut(p);
+    std::ofstream f = openOutputFile(p);
     for (const Point& q : scan) {
       const float v[4] = {q.x, q.y, q.z, q.intensity};
       f.write(reinterpret_cast<const char*>(v), sizeof v);
     }
-    close(f, p);
+    closeOutputFile(f, p);
     stamps.emplace_back(stamp, "VLP_left");
     if (st.scans == 0) {
       st.min_scan_rotation_deg = st.max_scan_rotation_deg = rotation;
@@ -189,7 +182,7 @@ LayoutWriterStats writeKaistLayout(const fs::path& recording_dir, const fs::path
   const eval::Trajectory gt = recordingGroundTruth(recording_dir, OutputFrame::kVehicle);
   if (!gt.empty()) {
     const fs::path p = out_dir / "global_pose.csv";
-    std::ofstream f = openOut(p);
+    std::ofstream f = openOutputFile(p);
     const Eigen::Vector3d utm(opt.utm_east_m, opt.utm_north_m, opt.utm_up_m);
     for (const eval::StampedPose& s : gt) {
       const Eigen::Matrix3d R = s.q.normalized().toRotationMatrix();
@@ -199,15 +192,15 @@ LayoutWriterStats writeKaistLayout(const fs::path& recording_dir, const fs::path
                        R(1, 1), R(1, 2), t.y(), R(2, 0), R(2, 1), R(2, 2), t.z());
       ++st.poses;
     }
-    close(f, p);
+    closeOutputFile(f, p);
   }
 
   std::stable_sort(stamps.begin(), stamps.end(),
                    [](const auto& a, const auto& b) { return a.first < b.first; });
   const fs::path p = sd / "data_stamp.csv";
-  std::ofstream f = openOut(p);
+  std::ofstream f = openOutputFile(p);
   for (const auto& [t, name] : stamps) f << t << ',' << name << '\n';
-  close(f, p);
+  closeOutputFile(f, p);
   return st;
 }
 

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "liwo/drivers/pcap_file.hpp"
+#include "liwo/tools/output_file.hpp"
 #include "liwo/drivers/velodyne_decoder.hpp"
 #include "liwo/tools/import.hpp"
 #include "liwo/tools/recording_reader.hpp"
@@ -19,16 +20,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::ofstream openOut(const fs::path& p) {
-  std::ofstream f(p, std::ios::binary);
-  if (!f) throw std::runtime_error(p.string() + ": cannot open for writing");
-  return f;
-}
-
-void close(std::ofstream& f, const fs::path& p) {
-  f.flush();
-  if (!f) throw std::runtime_error(p.string() + ": write failed");
-}
+using tools::closeOutputFile;
+using tools::openOutputFile;
 
 int64_t utime(int64_t t_ns) { return static_cast<int64_t>(std::llround(static_cast<double>(t_ns) * 1e-3)); }
 
@@ -52,23 +45,23 @@ LayoutWriterStats writeNcltLayout(const fs::path& recording_dir, const fs::path&
 
   {
     const fs::path p = out_dir / "sensors/ms25.csv";
-    std::ofstream f = openOut(p);
+    std::ofstream f = openOutputFile(p);
     for (const ImuSample& s : rec.imu()) {
       const Eigen::Vector3d a = F * s.acc_mps2, g = F * s.gyro_radps;
       f << fmt::format("{},0,0,0,{:.9g},{:.9g},{:.9g},{:.9g},{:.9g},{:.9g}\n", utime(s.t_ns), a.x(), a.y(), a.z(),
                        g.x(), g.y(), g.z());
       ++st.imu_samples;
     }
-    close(f, p);
+    closeOutputFile(f, p);
   }
   {
     const fs::path p = out_dir / "sensors/wheels.csv";
-    std::ofstream f = openOut(p);
+    std::ofstream f = openOutputFile(p);
     for (const WheelSample& w : rec.wheel()) {
       f << fmt::format("{},{:.9g},{:.9g}\n", utime(w.t_ns), w.left_mps, w.right_mps);
       ++st.wheel_samples;
     }
-    close(f, p);
+    closeOutputFile(f, p);
   }
 
   // LiDAR: one hits packet per data packet.
@@ -78,7 +71,7 @@ LayoutWriterStats writeNcltLayout(const fs::path& recording_dir, const fs::path&
   if (!pcap.open(pcap_path.string())) throw std::runtime_error(pcap.error());
   velodyne::PacketDecoder decoder(lidarDecoderConfig(m.lidar));
   const fs::path hits_path = out_dir / "velodyne_data/velodyne_hits.bin";
-  std::ofstream hits = openOut(hits_path);
+  std::ofstream hits = openOutputFile(hits_path);
   std::vector<Point> pts;
   std::string packet;
   pcap::UdpDatagram d;
@@ -120,13 +113,13 @@ LayoutWriterStats writeNcltLayout(const fs::path& recording_dir, const fs::path&
     ++st.packets;
     st.points += n;
   }
-  close(hits, hits_path);
+  closeOutputFile(hits, hits_path);
 
   // Ground truth: the IMU (NCLT's body) in north-east-down, body x forward, y right, z down on both sides.
   const eval::Trajectory gt = recordingGroundTruth(recording_dir, OutputFrame::kImu);
   if (!gt.empty()) {
     const fs::path p = out_dir / "ground_truth/groundtruth_2012-01-08.csv";
-    std::ofstream f = openOut(p);
+    std::ofstream f = openOutputFile(p);
     for (const eval::StampedPose& s : gt) {
       const Eigen::Vector3d xyz = F * s.p;
       const Eigen::Matrix3d R = F * s.q.normalized().toRotationMatrix() * F;
@@ -136,7 +129,7 @@ LayoutWriterStats writeNcltLayout(const fs::path& recording_dir, const fs::path&
                        hpr.x());
       ++st.poses;
     }
-    close(f, p);
+    closeOutputFile(f, p);
   }
   return st;
 }
