@@ -15,6 +15,7 @@
 #include "liwo/core/interpolation.hpp"
 #include "liwo/core/lm_solver.hpp"
 #include "liwo/core/manifold.hpp"
+#include "liwo/core/map_insertion.hpp"
 #include "liwo/core/motion_prior_factor.hpp"
 #include "liwo/core/point_to_plane.hpp"
 #include "liwo/core/prediction.hpp"
@@ -235,8 +236,20 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   for (const Point& p : keys) kps.push_back({T_il * p.xyz(), alphaOf(p.t_ns)});
   rep.preprocess_ns = now() - t_start;
 
+  // Deskew the sweep with `st` and add it to the map if the viewpoint moved enough since the last sweep added
+  // (map_insertion.hpp); far voxels are dropped either way.
   const auto addToMap = [&](const SweepState& st) {
     const int64_t t0 = now();
+    const Eigen::Isometry3d T_end = poseOf(st.end);
+    if (have_map_pose_ && !viewpointChanged(map_pose_, T_end, cfg_.map_insertion)) {
+      map_.removeFarVoxels(st.end.p);
+      rep.map_points = map_.numPoints();
+      rep.map_update_ns = now() - t0;
+      return;
+    }
+    map_pose_ = T_end;
+    have_map_pose_ = true;
+    rep.map_inserted = true;
     std::vector<Eigen::Vector3d>& pts_w = ws.pts_w;
     pts_w.clear();
     const Eigen::Isometry3d Tb = poseOf(st.begin), Te = poseOf(st.end);
@@ -460,6 +473,7 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
         if (map_.nearest(pw, lc.neighbours, &nbrs) < lc.min_neighbours) continue;
         const PlaneFit plane = fitPlane(nbrs.data(), nbrs.size());
         if (!plane.valid || plane.planarity < lc.min_planarity) continue;
+        if (lc.max_plane_thickness_m > 0.0 && plane.thickness_m > lc.max_plane_thickness_m) continue;
         c = {pw, plane.normal, plane.d, std::pow(plane.planarity, lc.planarity_power), true};
       }
       if (!c.usable || std::abs(c.normal.dot(pw) + c.d) > lc.max_plane_distance_m) continue;

@@ -28,6 +28,7 @@ PlaneFit fitPlane(const Eigen::Vector3d* points, std::size_t n) {
   f.normal = es.eigenvectors().col(0).normalized();
   f.d = -f.normal.dot(mean);
   f.planarity = (s2 - s3) / s1;
+  f.thickness_m = s3;
   f.valid = std::isfinite(f.d) && f.normal.allFinite();
   return f;
 }

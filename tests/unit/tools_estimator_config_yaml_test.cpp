@@ -68,6 +68,20 @@ TEST(EstimatorConfigYaml, ParsesWheelCalibrationInertialTermsAndWheelNoise) {
   EXPECT_THROW(parseEstimatorConfig("inertial: {use_yaw_rate: maybe}", "t.yaml"), std::exception);
 }
 
+TEST(EstimatorConfigYaml, ParsesMapInsertionAndPlaneThickness) {
+  const EstimatorConfig c = parseEstimatorConfig(
+      "map_insertion: {min_translation_m: 0.25, min_rotation_rad: 0.05}\nlidar: {max_plane_thickness_m: 0.08}\n",
+      "t.yaml");
+  EXPECT_DOUBLE_EQ(c.map_insertion.min_translation_m, 0.25);
+  EXPECT_DOUBLE_EQ(c.map_insertion.min_rotation_rad, 0.05);
+  EXPECT_DOUBLE_EQ(c.lidar.max_plane_thickness_m, 0.08);
+  const EstimatorConfig every = parseEstimatorConfig("map_insertion: {min_translation_m: 0, min_rotation_rad: 0}",
+                                                     "t.yaml");
+  EXPECT_DOUBLE_EQ(every.map_insertion.min_translation_m, 0.0);  // 0: every sweep goes into the map
+  EXPECT_THROW(parseEstimatorConfig("map_insertion: {min_translation_m: -1}", "t.yaml"), std::exception);
+  EXPECT_THROW(parseEstimatorConfig("map_insertion: {every_sweep: true}", "t.yaml"), std::exception);
+}
+
 TEST(EstimatorConfigYaml, ErrorsNameTheKey) {
   EXPECT_NE(errorOf("lidar: {huber_m: -1}").find("t.yaml: lidar.huber_m: must be > 0"), std::string::npos);
   EXPECT_NE(errorOf("lidr: {huber_m: 1}").find("lidr: unknown key"), std::string::npos);

@@ -10,6 +10,7 @@
 // Threading: none inside. A single caller thread (the daemon's estimator thread) owns the object and calls every
 // method; there is no clock inside either: time budgets and stage timings use the injected `now_ns`.
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -111,6 +112,8 @@ class Estimator {
   bool initialised_ = false;
   NavState last_end_;
   NavState prev_end_;  // end state of the sweep before last (for the constant-velocity prediction)
+  Eigen::Isometry3d map_pose_ = Eigen::Isometry3d::Identity();  // end pose of the last sweep added to the map
+  bool have_map_pose_ = false;
   bool have_prev_end_ = false;
   StaticInitializer static_init_;
   Eigen::Vector3d gravity_w_{0.0, 0.0, -9.80665};

@@ -6,6 +6,7 @@
 #include <string_view>
 
 #include "liwo/core/inertial_terms.hpp"
+#include "liwo/core/map_insertion.hpp"
 #include "liwo/core/mode.hpp"
 #include "liwo/core/preintegration.hpp"
 #include "liwo/core/preprocessing.hpp"
@@ -22,6 +23,9 @@ struct LidarResidualConfig {
   std::size_t min_neighbours = 6;     // fewer than this: no plane
   double max_plane_distance_m = 0.5;  // gate on |n^T p_w + d| at association time
   double min_planarity = 0.05;        // below this the neighbourhood is not a plane
+  // Above this RMS distance of the neighbours from their plane (PlaneFit::thickness_m) the neighbourhood is a
+  // blob (foliage, spurious returns in free space), not a surface: no residual. 0 = no check.
+  double max_plane_thickness_m = 0.0;
   double planarity_power = 2.0;       // CT-ICP weight w = a2D^power
   double point_variance_m2 = 0.001;   // P_L of eq. (14)
   double huber_m = 0.1;               // Huber threshold on the metric point-to-plane distance
@@ -68,6 +72,7 @@ struct EstimatorConfig {
   Extrinsics extrinsics;
   PreprocessConfig preprocess;
   VoxelMapConfig map;
+  MapInsertionConfig map_insertion;  // which sweeps go into the map (map_insertion.hpp)
   LidarResidualConfig lidar;
   SolverConfig solver;
   LidarModeConfig lidar_mode;

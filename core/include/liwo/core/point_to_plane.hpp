@@ -17,6 +17,7 @@ struct PlaneFit {
   Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();
   double d = 0.0;
   double planarity = 0.0;
+  double thickness_m = 0.0;  // s3: the RMS distance of the points from the plane
   bool valid = false;
 };
 

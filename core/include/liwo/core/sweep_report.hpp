@@ -24,6 +24,7 @@ struct SweepReport {
   std::size_t keypoints = 0;
   std::size_t residuals = 0;  // point-to-plane residuals in the last outer iteration
   std::size_t map_points = 0;
+  bool map_inserted = false;  // the sweep went into the map (map_insertion.hpp: the viewpoint had moved enough)
   // Solver.
   int outer_iterations = 0;   // re-association rounds
   int solver_iterations = 0;  // Ceres iterations summed over rounds
