@@ -22,6 +22,7 @@
 #include "liwo/core/preintegration.hpp"
 #include "liwo/core/preprocessing.hpp"
 #include "liwo/core/so3.hpp"
+#include "liwo/core/sweep_check.hpp"
 #include "liwo/core/wheel_calibration.hpp"
 #include "liwo/core/wheel_observation.hpp"
 #include "liwo/core/wheel_slip.hpp"
@@ -330,6 +331,7 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   pred.end.t_ns = sweep.t_end_ns;
   Eigen::Vector3d cv_dp = Eigen::Vector3d::Zero();  // predicted begin->end motion, in the begin frame
   Eigen::Quaterniond cv_dq = Eigen::Quaterniond::Identity();
+  bool have_cv = false;  // lidar mode: the prediction is a constant-velocity one (not just the last pose)
   if (preint) {
     pred = predictSweep(last_end_, *preint, gravity_w_, usesWheel(terms_mode));
   } else if (have_prev_end_ && last_end_.t_ns > prev_end_.t_ns) {
@@ -350,10 +352,12 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     pred.end.q = Eigen::Quaterniond(T_e.linear()).normalized();
     cv_dp = T_be.translation();
     cv_dq = Eigen::Quaterniond(T_be.linear()).normalized();
+    have_cv = true;
   }
 
   // --- BA over (x_b, x_e) with re-association (Sec. IV-C.2) ---
   StateBlocks b = StateBlocks::fromState(pred.begin), e = StateBlocks::fromState(pred.end);
+  double cv_sigma_p = cfg_.lidar_mode.cv_sigma_p_m, cv_sigma_q = cfg_.lidar_mode.cv_sigma_q_rad;
   const Matrix15d cons_cov = consistencyCovariance(cfg_.lidar_mode.consistency_sigma_p_m,
                                                    cfg_.lidar_mode.consistency_sigma_q_rad, 1.0, 1.0, 1.0);
   const LidarResidualConfig& lc = cfg_.lidar;
@@ -397,7 +401,7 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
       problem->SetParameterBlockConstant(b.ba);
       problem->SetParameterBlockConstant(b.bg);
       problem->AddResidualBlock(
-          new MotionPriorFactor(cv_dp, cv_dq, cfg_.lidar_mode.cv_sigma_p_m, cfg_.lidar_mode.cv_sigma_q_rad),
+          new MotionPriorFactor(cv_dp, cv_dq, cv_sigma_p, cv_sigma_q),
           nullptr, b.p, b.q, e.p, e.q);
     }
     ceres::Solver::Options so;
@@ -438,7 +442,7 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
       lm.setConstant(LmBlock::kVb);
       lm.setConstant(LmBlock::kBab);
       lm.setConstant(LmBlock::kBgb);
-      ws.motion_prior.reset(cv_dp, cv_dq, cfg_.lidar_mode.cv_sigma_p_m, cfg_.lidar_mode.cv_sigma_q_rad);
+      ws.motion_prior.reset(cv_dp, cv_dq, cv_sigma_p, cv_sigma_q);
       lm.add(&ws.motion_prior, nullptr, {LmBlock::kPb, LmBlock::kQb, LmBlock::kPe, LmBlock::kQe});
     }
     LmOptions o;
@@ -451,6 +455,8 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     return sm.budget_hit;
   };
 
+  // The outer rounds from the current (b, e); false if the solver produced a non-finite state.
+  const auto solveOuterRounds = [&]() -> bool {
   for (int outer = 0; outer < cfg_.solver.max_outer_iterations; ++outer) {
     if (outer > 0 && deadline_ns > 0 && now() > deadline_ns) {
       rep.budget_exceeded = true;
@@ -494,7 +500,7 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     }
     rep.solve_ns += now() - ts;
     if (!finiteBlocks(b) || !finiteBlocks(e) || !b.toState().v.allFinite() || !e.toState().v.allFinite())
-      return reject(res, SweepRejectReason::kSolverFailure);
+      return false;
     if (budget_hit) {
       rep.budget_exceeded = true;
       break;
@@ -503,6 +509,26 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     if (dT.translation().norm() < cfg_.solver.converged_translation_m &&
         so3::log(dT.linear()).norm() < cfg_.solver.converged_rotation_rad)
       break;
+  }
+  return true;
+  };
+  if (!solveOuterRounds()) return reject(res, SweepRejectReason::kSolverFailure);
+  // Lidar mode: a solution far from the constant-velocity prediction is re-solved from the prediction with a
+  // tight motion prior, and kept out of the map (sweep_check.hpp).
+  bool retried = false;
+  if (!inertial && have_cv) {
+    const SweepCheck chk = checkAgainstPrediction(poseOf(pred.end), poseOf(e), cfg_.lidar_mode.check);
+    rep.prediction_deviation_m = chk.translation_m;
+    if (!chk.plausible) {
+      retried = true;
+      rep.sweep_retried = true;
+      ++counters_.sweeps_retried;
+      b = StateBlocks::fromState(pred.begin);
+      e = StateBlocks::fromState(pred.end);
+      cv_sigma_p = cfg_.lidar_mode.check.retry_sigma_p_m;
+      cv_sigma_q = cfg_.lidar_mode.check.retry_sigma_q_rad;
+      if (!solveOuterRounds()) return reject(res, SweepRejectReason::kSolverFailure);
+    }
   }
   if (rep.budget_exceeded) ++counters_.budget_stops;
 
@@ -558,7 +584,12 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   if (!inertial)
     res.state.begin.v = res.state.end.v =
         (res.state.end.p - last_end_.p) / (1e-9 * static_cast<double>(sweep.t_end_ns - last_end_.t_ns));
-  addToMap(res.state);
+  if (retried) {  // an uncertain pose: keep the sweep out of the map
+    map_.removeFarVoxels(res.state.end.p);
+    rep.map_points = map_.numPoints();
+  } else {
+    addToMap(res.state);
+  }
   prev_end_ = last_end_;
   have_prev_end_ = true;
   last_end_ = res.state.end;

@@ -11,6 +11,7 @@
 #include "liwo/core/preintegration.hpp"
 #include "liwo/core/preprocessing.hpp"
 #include "liwo/core/static_init.hpp"
+#include "liwo/core/sweep_check.hpp"
 #include "liwo/core/types.hpp"
 #include "liwo/core/voxel_map.hpp"
 #include "liwo/core/wheel_calibration.hpp"
@@ -59,6 +60,7 @@ struct LidarModeConfig {
   double consistency_sigma_q_rad = 0.002;
   double cv_sigma_p_m = 1.0;  // per sweep; weak: 10 cm of disagreement costs as much as ~1 perfect plane
   double cv_sigma_q_rad = 0.1;
+  SweepCheckConfig check;  // a solution far from the prediction is solved again from it (sweep_check.hpp)
 };
 
 struct InputGuardConfig {

@@ -34,6 +34,10 @@ struct SweepReport {
   double degeneracy_min_eigenvalue = 0.0;
   bool budget_exceeded = false;  // stopped early on the time budget; the state is the best found so far
   bool time_jump = false;        // a large gap before this sweep reset the motion prior
+  // Lidar mode (sweep_check.hpp): distance of the first solution's end pose from the constant-velocity
+  // prediction, and whether it was too far, so the sweep was solved again from the prediction and not mapped.
+  double prediction_deviation_m = 0.0;
+  bool sweep_retried = false;
   // liwo: squared whitened wheel-velocity residual at the end state (chi-square, 3 dof; 0 when not evaluated) and
   // whether the wheel is declared slipping after this sweep (then the next sweeps run without wheel terms).
   double wheel_chi2 = 0.0;
