@@ -94,7 +94,9 @@ TEST(Estimator, TracksAKnownMotionWithDeskew) {
     const Eigen::Isometry3d truth = T0_inv * truthPose(0.1 * k + 0.1);
     const Eigen::Vector3d p_err = r.state.end.p - truth.translation();
     const double q_err = so3::log(r.state.end.q.toRotationMatrix().transpose() * truth.linear()).norm();
-    EXPECT_LT(p_err.norm(), 0.015) << "sweep " << k << " err " << p_err.transpose();
+    // Measured <= 15.0 mm (sweep 5, mostly z) with the map taking a sweep per 0.5 m of travel (map_insertion.hpp:
+    // every third sweep here); 14 mm when every sweep went in.
+    EXPECT_LT(p_err.norm(), 0.02) << "sweep " << k << " err " << p_err.transpose();
     EXPECT_LT(q_err, 0.007) << "sweep " << k;  // measured <= 4.3 mrad (0.25 deg) over 1.5 s of yawing
     if (k == 0) {
       EXPECT_EQ(r.status, EstimatorStatus::kInitialising);
@@ -113,6 +115,83 @@ TEST(Estimator, TracksAKnownMotionWithDeskew) {
   }
   EXPECT_EQ(est.counters().sweeps_accepted, 15u);
   EXPECT_EQ(est.counters().sweeps_rejected, 0u);
+}
+
+// Every 16th return replaced by a shorter one along its ray (a spurious range: dust, multipath): at rest these
+// lie on the cones of their lasers, the same cones sweep after sweep.
+Sweep withSpuriousReturns(Sweep s, uint32_t seed) {
+  uint32_t x = seed * 2654435761u + 1u;
+  for (std::size_t i = 0; i < s.points.size(); i += 16) {
+    x = x * 1664525u + 1013904223u;
+    const float f = 0.1f + 0.8f * static_cast<float>(x >> 8) / static_cast<float>(1u << 24);
+    s.points[i].x *= f;
+    s.points[i].y *= f;
+    s.points[i].z *= f;
+  }
+  return s;
+}
+
+TEST(Estimator, SweepsFromOneSpotStayOutOfTheMap) {
+  // Ten sweeps with the sensor at rest: with the viewpoint gate (map_insertion.hpp) only the first goes into the
+  // map; with every sweep inserted (the behaviour before) the spurious returns of each sweep pile up in it.
+  for (const bool gate : {true, false}) {
+    EstimatorConfig cfg;
+    if (!gate) cfg.map_insertion = {0.0, 0.0};
+    Estimator est(cfg);
+    std::size_t first_map = 0;
+    for (int k = 0; k < 10; ++k) {
+      const SweepResult r =
+          est.processSweep(withSpuriousReturns(makeSweep(static_cast<uint64_t>(k), 0.1 * k, true, 0.0), k + 1));
+      ASSERT_TRUE(r.accepted) << k;
+      if (k == 0) {
+        first_map = est.map().numPoints();
+        continue;
+      }
+      EXPECT_EQ(r.report.map_inserted, !gate) << k;
+      EXPECT_LT(r.state.end.p.norm(), 0.01) << k;  // the world is the first sweep's frame: at rest, at the origin
+    }
+    if (gate) {
+      EXPECT_EQ(est.map().numPoints(), first_map);
+    } else {
+      EXPECT_GT(est.map().numPoints(), first_map + 200);
+    }
+  }
+}
+
+TEST(Estimator, LidarModeReSolvesAJumpFromThePredictionAndKeepsItOutOfTheMap) {
+  // Known motion (0.2 m per sweep), then one sweep taken 0.8 m ahead of where it should be: its solution lands
+  // far from the constant-velocity prediction, so it is solved again from the prediction and not mapped; the next
+  // sweeps track again. Without the check (max_translation_m = 0) the jump goes into the map.
+  for (const bool check : {true, false}) {
+    EstimatorConfig cfg;
+    if (!check) cfg.lidar_mode.check.max_translation_m = 0.0;
+    Estimator est(cfg);
+    const Eigen::Isometry3d T0_inv = truthPose(0.1).inverse();
+    for (int k = 0; k < 10; ++k) {
+      Sweep s = makeSweep(static_cast<uint64_t>(k), 0.1 * k, k == 0);
+      if (k == 6) {  // the same sweep as seen from 0.8 m further along x
+        const Eigen::Vector3d shift = truthPose(0.65).linear().transpose() * Eigen::Vector3d(0.8, 0, 0);
+        for (Point& p : s.points) {
+          const Eigen::Vector3d q = p.xyz() - shift;
+          p.x = static_cast<float>(q.x());
+          p.y = static_cast<float>(q.y());
+          p.z = static_cast<float>(q.z());
+        }
+      }
+      const SweepResult r = est.processSweep(s);
+      ASSERT_TRUE(r.accepted) << k;
+      if (k == 6) {
+        EXPECT_EQ(r.report.sweep_retried, check);
+        EXPECT_GT(r.report.prediction_deviation_m, check ? 0.5 : 0.0);
+        EXPECT_EQ(r.report.map_inserted, !check);
+      }
+      if (check && k >= 8) {  // recovered: tracking the truth again
+        const Eigen::Isometry3d truth = T0_inv * truthPose(0.1 * k + 0.1);
+        EXPECT_LT((r.state.end.p - truth.translation()).norm(), 0.05) << k;
+      }
+    }
+    EXPECT_EQ(est.counters().sweeps_retried, check ? 1u : 0u);
+  }
 }
 
 TEST(Estimator, RejectsBadInputWithCountedReasons) {
