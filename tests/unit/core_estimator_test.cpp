@@ -95,7 +95,7 @@ TEST(Estimator, TracksAKnownMotionWithDeskew) {
     const Eigen::Vector3d p_err = r.state.end.p - truth.translation();
     const double q_err = so3::log(r.state.end.q.toRotationMatrix().transpose() * truth.linear()).norm();
     // Measured <= 15.0 mm (sweep 5, mostly z) with the map taking a sweep per 0.5 m of travel (map_insertion.hpp:
-    // every third sweep here); 14 mm when every sweep went in.
+    // every third sweep here); the bound was 15 mm when every sweep went in.
     EXPECT_LT(p_err.norm(), 0.02) << "sweep " << k << " err " << p_err.transpose();
     EXPECT_LT(q_err, 0.007) << "sweep " << k;  // measured <= 4.3 mrad (0.25 deg) over 1.5 s of yawing
     if (k == 0) {
