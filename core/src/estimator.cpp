@@ -239,7 +239,7 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
 
   // Deskew the sweep with `st` and add it to the map if the viewpoint moved enough since the last sweep added
   // (map_insertion.hpp); far voxels are dropped either way.
-  const auto addToMap = [&](const SweepState& st) {
+  const auto addToMap = [&](const SweepState& st, const std::vector<Point>& points) {
     const int64_t t0 = now();
     const Eigen::Isometry3d T_end = poseOf(st.end);
     if (have_map_pose_ && !viewpointChanged(map_pose_, T_end, cfg_.map_insertion)) {
@@ -255,7 +255,7 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     pts_w.clear();
     const Eigen::Isometry3d Tb = poseOf(st.begin), Te = poseOf(st.end);
     const Eigen::Quaterniond qb(Tb.linear()), qe(Te.linear());
-    for (const Point& p : down) {
+    for (const Point& p : points) {
       pts_w.push_back(toWorld({T_il * p.xyz(), alphaOf(p.t_ns)}, Tb.translation(), qb, Te.translation(), qe));
     }
     map_.addPoints(pts_w);
@@ -283,7 +283,16 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     // A moving start: the sweep was taken over span_ns of constant velocity (zero after a standstill).
     res.state.begin.p = x.p - x.v * (1e-9 * static_cast<double>(span_ns));
     res.state.end = x;
-    addToMap(res.state);
+    // The map waits for the vehicle to move before it takes another sweep (map_insertion.hpp), so the first
+    // sweep goes in on a finer grid: as dense as a standstill's repeated sweeps used to make it.
+    if (cfg_.map_insertion.first_sweep_voxel_m > 0.0 &&
+        cfg_.map_insertion.first_sweep_voxel_m < cfg_.preprocess.voxel_size_m) {
+      PreprocessConfig fine = cfg_.preprocess;
+      fine.voxel_size_m = cfg_.map_insertion.first_sweep_voxel_m;
+      addToMap(res.state, downsampleSweep(sweep, fine, nullptr));
+    } else {
+      addToMap(res.state, down);
+    }
     last_end_ = x;
     have_prev_end_ = false;
     initialised_ = true;
@@ -588,7 +597,7 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     map_.removeFarVoxels(res.state.end.p);
     rep.map_points = map_.numPoints();
   } else {
-    addToMap(res.state);
+    addToMap(res.state, down);
   }
   prev_end_ = last_end_;
   have_prev_end_ = true;

@@ -15,6 +15,9 @@ namespace liwo {
 struct MapInsertionConfig {
   double min_translation_m = 0.5;  // of the sweep-end IMU pose since the last sweep added to the map
   double min_rotation_rad = 0.1;   // or a turn of at least this much (about any axis)
+  // The first sweep goes into the map down-sampled on this grid instead of preprocess.voxel_size_m (0 or not
+  // finer: the same grid), so the map the standstill waits with is as dense as its repeated sweeps made it.
+  double first_sweep_voxel_m = 0.2;
 };
 
 // True if a sweep ending at `current` should be added to a map whose last added sweep ended at `last_inserted`.
