@@ -409,9 +409,8 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
       problem->SetParameterBlockConstant(b.v);
       problem->SetParameterBlockConstant(b.ba);
       problem->SetParameterBlockConstant(b.bg);
-      problem->AddResidualBlock(
-          new MotionPriorFactor(cv_dp, cv_dq, cv_sigma_p, cv_sigma_q),
-          nullptr, b.p, b.q, e.p, e.q);
+      problem->AddResidualBlock(new MotionPriorFactor(cv_dp, cv_dq, cv_sigma_p, cv_sigma_q), nullptr, b.p, b.q,
+                                e.p, e.q);
     }
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
@@ -466,60 +465,60 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
 
   // The outer rounds from the current (b, e); false if the solver produced a non-finite state.
   const auto solveOuterRounds = [&]() -> bool {
-  for (int outer = 0; outer < cfg_.solver.max_outer_iterations; ++outer) {
-    if (outer > 0 && deadline_ns > 0 && now() > deadline_ns) {
-      rep.budget_exceeded = true;
-      break;
-    }
-    // Association: plane of the 20 nearest map points around each keypoint's current world position.
-    const int64_t ta = now();
-    const Eigen::Vector3d pb(b.p), pe(e.p);
-    const Eigen::Quaterniond qb(Eigen::Map<const Eigen::Quaterniond>(b.q)),
-        qe(Eigen::Map<const Eigen::Quaterniond>(e.q));
-    assoc.clear();
-    for (std::size_t i = 0; i < kps.size(); ++i) {
-      const Eigen::Vector3d pw = toWorld(kps[i], pb, qb, pe, qe);
-      CachedPlane& c = planes[i];
-      // A keypoint that moved less than reuse_plane_within_m since its last search keeps that plane: its 20
-      // neighbours (map points >= min spacing apart) would be nearly the same set.
-      if (outer == 0 || (pw - c.query_w).squaredNorm() > reuse2) {
-        c.query_w = pw;
-        c.usable = false;
-        if (map_.nearest(pw, lc.neighbours, &nbrs) < lc.min_neighbours) continue;
-        const PlaneFit plane = fitPlane(nbrs.data(), nbrs.size());
-        if (!plane.valid || plane.planarity < lc.min_planarity) continue;
-        if (lc.max_plane_thickness_m > 0.0 && plane.thickness_m > lc.max_plane_thickness_m) continue;
-        c = {pw, plane.normal, plane.d, std::pow(plane.planarity, lc.planarity_power), true};
+    for (int outer = 0; outer < cfg_.solver.max_outer_iterations; ++outer) {
+      if (outer > 0 && deadline_ns > 0 && now() > deadline_ns) {
+        rep.budget_exceeded = true;
+        break;
       }
-      if (!c.usable || std::abs(c.normal.dot(pw) + c.d) > lc.max_plane_distance_m) continue;
-      assoc.push_back({i, c.normal, c.d, c.weight});
-    }
-    rep.associate_ns += now() - ta;
-    rep.residuals = assoc.size();
-    rep.outer_iterations = outer + 1;
+      // Association: plane of the 20 nearest map points around each keypoint's current world position.
+      const int64_t ta = now();
+      const Eigen::Vector3d pb(b.p), pe(e.p);
+      const Eigen::Quaterniond qb(Eigen::Map<const Eigen::Quaterniond>(b.q)),
+          qe(Eigen::Map<const Eigen::Quaterniond>(e.q));
+      assoc.clear();
+      for (std::size_t i = 0; i < kps.size(); ++i) {
+        const Eigen::Vector3d pw = toWorld(kps[i], pb, qb, pe, qe);
+        CachedPlane& c = planes[i];
+        // A keypoint that moved less than reuse_plane_within_m since its last search keeps that plane: its 20
+        // neighbours (map points >= min spacing apart) would be nearly the same set.
+        if (outer == 0 || (pw - c.query_w).squaredNorm() > reuse2) {
+          c.query_w = pw;
+          c.usable = false;
+          if (map_.nearest(pw, lc.neighbours, &nbrs) < lc.min_neighbours) continue;
+          const PlaneFit plane = fitPlane(nbrs.data(), nbrs.size());
+          if (!plane.valid || plane.planarity < lc.min_planarity) continue;
+          if (lc.max_plane_thickness_m > 0.0 && plane.thickness_m > lc.max_plane_thickness_m) continue;
+          c = {pw, plane.normal, plane.d, std::pow(plane.planarity, lc.planarity_power), true};
+        }
+        if (!c.usable || std::abs(c.normal.dot(pw) + c.d) > lc.max_plane_distance_m) continue;
+        assoc.push_back({i, c.normal, c.d, c.weight});
+      }
+      rep.associate_ns += now() - ta;
+      rep.residuals = assoc.size();
+      rep.outer_iterations = outer + 1;
 
-    const int64_t ts = now();
-    const StateBlocks e_before = e;
-    bool budget_hit = false;
-    if (use_lm) {
-      budget_hit = solveRoundLm();
-      have_lm_problem = true;
-    } else {
-      budget_hit = solveRoundCeres();
+      const int64_t ts = now();
+      const StateBlocks e_before = e;
+      bool budget_hit = false;
+      if (use_lm) {
+        budget_hit = solveRoundLm();
+        have_lm_problem = true;
+      } else {
+        budget_hit = solveRoundCeres();
+      }
+      rep.solve_ns += now() - ts;
+      if (!finiteBlocks(b) || !finiteBlocks(e) || !b.toState().v.allFinite() || !e.toState().v.allFinite())
+        return false;
+      if (budget_hit) {
+        rep.budget_exceeded = true;
+        break;
+      }
+      const Eigen::Isometry3d dT = poseOf(e_before).inverse() * poseOf(e);
+      if (dT.translation().norm() < cfg_.solver.converged_translation_m &&
+          so3::log(dT.linear()).norm() < cfg_.solver.converged_rotation_rad)
+        break;
     }
-    rep.solve_ns += now() - ts;
-    if (!finiteBlocks(b) || !finiteBlocks(e) || !b.toState().v.allFinite() || !e.toState().v.allFinite())
-      return false;
-    if (budget_hit) {
-      rep.budget_exceeded = true;
-      break;
-    }
-    const Eigen::Isometry3d dT = poseOf(e_before).inverse() * poseOf(e);
-    if (dT.translation().norm() < cfg_.solver.converged_translation_m &&
-        so3::log(dT.linear()).norm() < cfg_.solver.converged_rotation_rad)
-      break;
-  }
-  return true;
+    return true;
   };
   if (!solveOuterRounds()) return reject(res, SweepRejectReason::kSolverFailure);
   // Lidar mode: a solution far from the constant-velocity prediction is re-solved from the prediction with a

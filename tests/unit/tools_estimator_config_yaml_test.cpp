@@ -68,15 +68,23 @@ TEST(EstimatorConfigYaml, ParsesWheelCalibrationInertialTermsAndWheelNoise) {
   EXPECT_THROW(parseEstimatorConfig("inertial: {use_yaw_rate: maybe}", "t.yaml"), std::exception);
 }
 
-TEST(EstimatorConfigYaml, ParsesMapInsertionAndPlaneThickness) {
+TEST(EstimatorConfigYaml, ParsesMapInsertionPlaneThicknessAndSweepCheck) {
   const EstimatorConfig c = parseEstimatorConfig(
-      "map_insertion: {min_translation_m: 0.25, min_rotation_rad: 0.05}\nlidar: {max_plane_thickness_m: 0.08}\n",
+      "map_insertion: {min_translation_m: 0.25, min_rotation_rad: 0.05, first_sweep_voxel_m: 0.1}\n"
+      "lidar: {max_plane_thickness_m: 0.08}\n"
+      "lidar_mode: {check_max_translation_m: 0.4, check_max_rotation_rad: 0.2, retry_sigma_p_m: 0.03, "
+      "retry_sigma_q_rad: 0.02}\n",
       "t.yaml");
   EXPECT_DOUBLE_EQ(c.map_insertion.min_translation_m, 0.25);
   EXPECT_DOUBLE_EQ(c.map_insertion.min_rotation_rad, 0.05);
+  EXPECT_DOUBLE_EQ(c.map_insertion.first_sweep_voxel_m, 0.1);
   EXPECT_DOUBLE_EQ(c.lidar.max_plane_thickness_m, 0.08);
-  const EstimatorConfig every = parseEstimatorConfig("map_insertion: {min_translation_m: 0, min_rotation_rad: 0}",
-                                                     "t.yaml");
+  EXPECT_DOUBLE_EQ(c.lidar_mode.check.max_translation_m, 0.4);
+  EXPECT_DOUBLE_EQ(c.lidar_mode.check.max_rotation_rad, 0.2);
+  EXPECT_DOUBLE_EQ(c.lidar_mode.check.retry_sigma_p_m, 0.03);
+  EXPECT_DOUBLE_EQ(c.lidar_mode.check.retry_sigma_q_rad, 0.02);
+  const EstimatorConfig every =
+      parseEstimatorConfig("map_insertion: {min_translation_m: 0, min_rotation_rad: 0}", "t.yaml");
   EXPECT_DOUBLE_EQ(every.map_insertion.min_translation_m, 0.0);  // 0: every sweep goes into the map
   EXPECT_THROW(parseEstimatorConfig("map_insertion: {min_translation_m: -1}", "t.yaml"), std::exception);
   EXPECT_THROW(parseEstimatorConfig("map_insertion: {every_sweep: true}", "t.yaml"), std::exception);

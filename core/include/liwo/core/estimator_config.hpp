@@ -27,10 +27,10 @@ struct LidarResidualConfig {
   // Above this RMS distance of the neighbours from their plane (PlaneFit::thickness_m) the neighbourhood is a
   // blob (foliage, spurious returns in free space), not a surface: no residual. 0 = no check.
   double max_plane_thickness_m = 0.0;
-  double planarity_power = 2.0;       // CT-ICP weight w = a2D^power
-  double point_variance_m2 = 0.001;   // P_L of eq. (14)
-  double huber_m = 0.1;               // Huber threshold on the metric point-to-plane distance
-  std::size_t min_residuals = 50;     // fewer: the sweep is degraded and the prediction is kept
+  double planarity_power = 2.0;      // CT-ICP weight w = a2D^power
+  double point_variance_m2 = 0.001;  // P_L of eq. (14)
+  double huber_m = 0.1;              // Huber threshold on the metric point-to-plane distance
+  std::size_t min_residuals = 50;    // fewer: the sweep is degraded and the prediction is kept
   // Outer rounds after the first re-search a keypoint's neighbours only if it moved more than this since its last
   // search; otherwise its plane is kept (the distance gate is re-checked). 0 = search every round.
   double reuse_plane_within_m = 0.02;
