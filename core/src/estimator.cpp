@@ -15,12 +15,14 @@
 #include "liwo/core/interpolation.hpp"
 #include "liwo/core/lm_solver.hpp"
 #include "liwo/core/manifold.hpp"
+#include "liwo/core/map_insertion.hpp"
 #include "liwo/core/motion_prior_factor.hpp"
 #include "liwo/core/point_to_plane.hpp"
 #include "liwo/core/prediction.hpp"
 #include "liwo/core/preintegration.hpp"
 #include "liwo/core/preprocessing.hpp"
 #include "liwo/core/so3.hpp"
+#include "liwo/core/sweep_check.hpp"
 #include "liwo/core/wheel_calibration.hpp"
 #include "liwo/core/wheel_observation.hpp"
 #include "liwo/core/wheel_slip.hpp"
@@ -235,13 +237,25 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   for (const Point& p : keys) kps.push_back({T_il * p.xyz(), alphaOf(p.t_ns)});
   rep.preprocess_ns = now() - t_start;
 
-  const auto addToMap = [&](const SweepState& st) {
+  // Deskew the sweep with `st` and add it to the map if the viewpoint moved enough since the last sweep added
+  // (map_insertion.hpp); far voxels are dropped either way.
+  const auto addToMap = [&](const SweepState& st, const std::vector<Point>& points) {
     const int64_t t0 = now();
+    const Eigen::Isometry3d T_end = poseOf(st.end);
+    if (have_map_pose_ && !viewpointChanged(map_pose_, T_end, cfg_.map_insertion)) {
+      map_.removeFarVoxels(st.end.p);
+      rep.map_points = map_.numPoints();
+      rep.map_update_ns = now() - t0;
+      return;
+    }
+    map_pose_ = T_end;
+    have_map_pose_ = true;
+    rep.map_inserted = true;
     std::vector<Eigen::Vector3d>& pts_w = ws.pts_w;
     pts_w.clear();
     const Eigen::Isometry3d Tb = poseOf(st.begin), Te = poseOf(st.end);
     const Eigen::Quaterniond qb(Tb.linear()), qe(Te.linear());
-    for (const Point& p : down) {
+    for (const Point& p : points) {
       pts_w.push_back(toWorld({T_il * p.xyz(), alphaOf(p.t_ns)}, Tb.translation(), qb, Te.translation(), qe));
     }
     map_.addPoints(pts_w);
@@ -269,7 +283,16 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     // A moving start: the sweep was taken over span_ns of constant velocity (zero after a standstill).
     res.state.begin.p = x.p - x.v * (1e-9 * static_cast<double>(span_ns));
     res.state.end = x;
-    addToMap(res.state);
+    // The map waits for the vehicle to move before it takes another sweep (map_insertion.hpp), so the first
+    // sweep goes in on a finer grid: as dense as a standstill's repeated sweeps used to make it.
+    if (cfg_.map_insertion.first_sweep_voxel_m > 0.0 &&
+        cfg_.map_insertion.first_sweep_voxel_m < cfg_.preprocess.voxel_size_m) {
+      PreprocessConfig fine = cfg_.preprocess;
+      fine.voxel_size_m = cfg_.map_insertion.first_sweep_voxel_m;
+      addToMap(res.state, downsampleSweep(sweep, fine, nullptr));
+    } else {
+      addToMap(res.state, down);
+    }
     last_end_ = x;
     have_prev_end_ = false;
     initialised_ = true;
@@ -317,6 +340,7 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   pred.end.t_ns = sweep.t_end_ns;
   Eigen::Vector3d cv_dp = Eigen::Vector3d::Zero();  // predicted begin->end motion, in the begin frame
   Eigen::Quaterniond cv_dq = Eigen::Quaterniond::Identity();
+  bool have_cv = false;  // lidar mode: the prediction is a constant-velocity one (not just the last pose)
   if (preint) {
     pred = predictSweep(last_end_, *preint, gravity_w_, usesWheel(terms_mode));
   } else if (have_prev_end_ && last_end_.t_ns > prev_end_.t_ns) {
@@ -337,10 +361,12 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     pred.end.q = Eigen::Quaterniond(T_e.linear()).normalized();
     cv_dp = T_be.translation();
     cv_dq = Eigen::Quaterniond(T_be.linear()).normalized();
+    have_cv = true;
   }
 
   // --- BA over (x_b, x_e) with re-association (Sec. IV-C.2) ---
   StateBlocks b = StateBlocks::fromState(pred.begin), e = StateBlocks::fromState(pred.end);
+  double cv_sigma_p = cfg_.lidar_mode.cv_sigma_p_m, cv_sigma_q = cfg_.lidar_mode.cv_sigma_q_rad;
   const Matrix15d cons_cov = consistencyCovariance(cfg_.lidar_mode.consistency_sigma_p_m,
                                                    cfg_.lidar_mode.consistency_sigma_q_rad, 1.0, 1.0, 1.0);
   const LidarResidualConfig& lc = cfg_.lidar;
@@ -383,9 +409,8 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
       problem->SetParameterBlockConstant(b.v);
       problem->SetParameterBlockConstant(b.ba);
       problem->SetParameterBlockConstant(b.bg);
-      problem->AddResidualBlock(
-          new MotionPriorFactor(cv_dp, cv_dq, cfg_.lidar_mode.cv_sigma_p_m, cfg_.lidar_mode.cv_sigma_q_rad),
-          nullptr, b.p, b.q, e.p, e.q);
+      problem->AddResidualBlock(new MotionPriorFactor(cv_dp, cv_dq, cv_sigma_p, cv_sigma_q), nullptr, b.p, b.q,
+                                e.p, e.q);
     }
     ceres::Solver::Options so;
     so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
@@ -425,7 +450,7 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
       lm.setConstant(LmBlock::kVb);
       lm.setConstant(LmBlock::kBab);
       lm.setConstant(LmBlock::kBgb);
-      ws.motion_prior.reset(cv_dp, cv_dq, cfg_.lidar_mode.cv_sigma_p_m, cfg_.lidar_mode.cv_sigma_q_rad);
+      ws.motion_prior.reset(cv_dp, cv_dq, cv_sigma_p, cv_sigma_q);
       lm.add(&ws.motion_prior, nullptr, {LmBlock::kPb, LmBlock::kQb, LmBlock::kPe, LmBlock::kQe});
     }
     LmOptions o;
@@ -438,57 +463,80 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     return sm.budget_hit;
   };
 
-  for (int outer = 0; outer < cfg_.solver.max_outer_iterations; ++outer) {
-    if (outer > 0 && deadline_ns > 0 && now() > deadline_ns) {
-      rep.budget_exceeded = true;
-      break;
-    }
-    // Association: plane of the 20 nearest map points around each keypoint's current world position.
-    const int64_t ta = now();
-    const Eigen::Vector3d pb(b.p), pe(e.p);
-    const Eigen::Quaterniond qb(Eigen::Map<const Eigen::Quaterniond>(b.q)),
-        qe(Eigen::Map<const Eigen::Quaterniond>(e.q));
-    assoc.clear();
-    for (std::size_t i = 0; i < kps.size(); ++i) {
-      const Eigen::Vector3d pw = toWorld(kps[i], pb, qb, pe, qe);
-      CachedPlane& c = planes[i];
-      // A keypoint that moved less than reuse_plane_within_m since its last search keeps that plane: its 20
-      // neighbours (map points >= min spacing apart) would be nearly the same set.
-      if (outer == 0 || (pw - c.query_w).squaredNorm() > reuse2) {
-        c.query_w = pw;
-        c.usable = false;
-        if (map_.nearest(pw, lc.neighbours, &nbrs) < lc.min_neighbours) continue;
-        const PlaneFit plane = fitPlane(nbrs.data(), nbrs.size());
-        if (!plane.valid || plane.planarity < lc.min_planarity) continue;
-        c = {pw, plane.normal, plane.d, std::pow(plane.planarity, lc.planarity_power), true};
+  // The outer rounds from the current (b, e); false if the solver produced a non-finite state.
+  const auto solveOuterRounds = [&]() -> bool {
+    for (int outer = 0; outer < cfg_.solver.max_outer_iterations; ++outer) {
+      if (outer > 0 && deadline_ns > 0 && now() > deadline_ns) {
+        rep.budget_exceeded = true;
+        break;
       }
-      if (!c.usable || std::abs(c.normal.dot(pw) + c.d) > lc.max_plane_distance_m) continue;
-      assoc.push_back({i, c.normal, c.d, c.weight});
-    }
-    rep.associate_ns += now() - ta;
-    rep.residuals = assoc.size();
-    rep.outer_iterations = outer + 1;
+      // Association: plane of the 20 nearest map points around each keypoint's current world position.
+      const int64_t ta = now();
+      const Eigen::Vector3d pb(b.p), pe(e.p);
+      const Eigen::Quaterniond qb(Eigen::Map<const Eigen::Quaterniond>(b.q)),
+          qe(Eigen::Map<const Eigen::Quaterniond>(e.q));
+      assoc.clear();
+      for (std::size_t i = 0; i < kps.size(); ++i) {
+        const Eigen::Vector3d pw = toWorld(kps[i], pb, qb, pe, qe);
+        CachedPlane& c = planes[i];
+        // A keypoint that moved less than reuse_plane_within_m since its last search keeps that plane: its 20
+        // neighbours (map points >= min spacing apart) would be nearly the same set.
+        if (outer == 0 || (pw - c.query_w).squaredNorm() > reuse2) {
+          c.query_w = pw;
+          c.usable = false;
+          if (map_.nearest(pw, lc.neighbours, &nbrs) < lc.min_neighbours) continue;
+          const PlaneFit plane = fitPlane(nbrs.data(), nbrs.size());
+          if (!plane.valid || plane.planarity < lc.min_planarity) continue;
+          if (lc.max_plane_thickness_m > 0.0 && plane.thickness_m > lc.max_plane_thickness_m) continue;
+          c = {pw, plane.normal, plane.d, std::pow(plane.planarity, lc.planarity_power), true};
+        }
+        if (!c.usable || std::abs(c.normal.dot(pw) + c.d) > lc.max_plane_distance_m) continue;
+        assoc.push_back({i, c.normal, c.d, c.weight});
+      }
+      rep.associate_ns += now() - ta;
+      rep.residuals = assoc.size();
+      rep.outer_iterations = outer + 1;
 
-    const int64_t ts = now();
-    const StateBlocks e_before = e;
-    bool budget_hit = false;
-    if (use_lm) {
-      budget_hit = solveRoundLm();
-      have_lm_problem = true;
-    } else {
-      budget_hit = solveRoundCeres();
+      const int64_t ts = now();
+      const StateBlocks e_before = e;
+      bool budget_hit = false;
+      if (use_lm) {
+        budget_hit = solveRoundLm();
+        have_lm_problem = true;
+      } else {
+        budget_hit = solveRoundCeres();
+      }
+      rep.solve_ns += now() - ts;
+      if (!finiteBlocks(b) || !finiteBlocks(e) || !b.toState().v.allFinite() || !e.toState().v.allFinite())
+        return false;
+      if (budget_hit) {
+        rep.budget_exceeded = true;
+        break;
+      }
+      const Eigen::Isometry3d dT = poseOf(e_before).inverse() * poseOf(e);
+      if (dT.translation().norm() < cfg_.solver.converged_translation_m &&
+          so3::log(dT.linear()).norm() < cfg_.solver.converged_rotation_rad)
+        break;
     }
-    rep.solve_ns += now() - ts;
-    if (!finiteBlocks(b) || !finiteBlocks(e) || !b.toState().v.allFinite() || !e.toState().v.allFinite())
-      return reject(res, SweepRejectReason::kSolverFailure);
-    if (budget_hit) {
-      rep.budget_exceeded = true;
-      break;
+    return true;
+  };
+  if (!solveOuterRounds()) return reject(res, SweepRejectReason::kSolverFailure);
+  // Lidar mode: a solution far from the constant-velocity prediction is re-solved from the prediction with a
+  // tight motion prior, and kept out of the map (sweep_check.hpp).
+  bool retried = false;
+  if (!inertial && have_cv) {
+    const SweepCheck chk = checkAgainstPrediction(poseOf(pred.end), poseOf(e), cfg_.lidar_mode.check);
+    rep.prediction_deviation_m = chk.translation_m;
+    if (!chk.plausible) {
+      retried = true;
+      rep.sweep_retried = true;
+      ++counters_.sweeps_retried;
+      b = StateBlocks::fromState(pred.begin);
+      e = StateBlocks::fromState(pred.end);
+      cv_sigma_p = cfg_.lidar_mode.check.retry_sigma_p_m;
+      cv_sigma_q = cfg_.lidar_mode.check.retry_sigma_q_rad;
+      if (!solveOuterRounds()) return reject(res, SweepRejectReason::kSolverFailure);
     }
-    const Eigen::Isometry3d dT = poseOf(e_before).inverse() * poseOf(e);
-    if (dT.translation().norm() < cfg_.solver.converged_translation_m &&
-        so3::log(dT.linear()).norm() < cfg_.solver.converged_rotation_rad)
-      break;
   }
   if (rep.budget_exceeded) ++counters_.budget_stops;
 
@@ -544,7 +592,12 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   if (!inertial)
     res.state.begin.v = res.state.end.v =
         (res.state.end.p - last_end_.p) / (1e-9 * static_cast<double>(sweep.t_end_ns - last_end_.t_ns));
-  addToMap(res.state);
+  if (retried) {  // an uncertain pose: keep the sweep out of the map
+    map_.removeFarVoxels(res.state.end.p);
+    rep.map_points = map_.numPoints();
+  } else {
+    addToMap(res.state, down);
+  }
   prev_end_ = last_end_;
   have_prev_end_ = true;
   last_end_ = res.state.end;

@@ -10,6 +10,7 @@
 // Threading: none inside. A single caller thread (the daemon's estimator thread) owns the object and calls every
 // method; there is no clock inside either: time budgets and stage timings use the injected `now_ns`.
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -65,6 +66,7 @@ struct EstimatorCounters {
   uint64_t time_jumps = 0;
   uint64_t budget_stops = 0;
   uint64_t degraded_sweeps = 0;
+  uint64_t sweeps_retried = 0;  // lidar mode: re-solved from the prediction (SweepReport::sweep_retried)
   uint64_t invalid_points = 0;
   uint64_t imu_rejected = 0;  // non-finite or non-monotonic samples
   uint64_t wheel_rejected = 0;
@@ -111,6 +113,8 @@ class Estimator {
   bool initialised_ = false;
   NavState last_end_;
   NavState prev_end_;  // end state of the sweep before last (for the constant-velocity prediction)
+  Eigen::Isometry3d map_pose_ = Eigen::Isometry3d::Identity();  // end pose of the last sweep added to the map
+  bool have_map_pose_ = false;
   bool have_prev_end_ = false;
   StaticInitializer static_init_;
   Eigen::Vector3d gravity_w_{0.0, 0.0, -9.80665};

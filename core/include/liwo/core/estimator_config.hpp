@@ -6,10 +6,12 @@
 #include <string_view>
 
 #include "liwo/core/inertial_terms.hpp"
+#include "liwo/core/map_insertion.hpp"
 #include "liwo/core/mode.hpp"
 #include "liwo/core/preintegration.hpp"
 #include "liwo/core/preprocessing.hpp"
 #include "liwo/core/static_init.hpp"
+#include "liwo/core/sweep_check.hpp"
 #include "liwo/core/types.hpp"
 #include "liwo/core/voxel_map.hpp"
 #include "liwo/core/wheel_calibration.hpp"
@@ -22,10 +24,13 @@ struct LidarResidualConfig {
   std::size_t min_neighbours = 6;     // fewer than this: no plane
   double max_plane_distance_m = 0.5;  // gate on |n^T p_w + d| at association time
   double min_planarity = 0.05;        // below this the neighbourhood is not a plane
-  double planarity_power = 2.0;       // CT-ICP weight w = a2D^power
-  double point_variance_m2 = 0.001;   // P_L of eq. (14)
-  double huber_m = 0.1;               // Huber threshold on the metric point-to-plane distance
-  std::size_t min_residuals = 50;     // fewer: the sweep is degraded and the prediction is kept
+  // Above this RMS distance of the neighbours from their plane (PlaneFit::thickness_m) the neighbourhood is a
+  // blob (foliage, spurious returns in free space), not a surface: no residual. 0 = no check.
+  double max_plane_thickness_m = 0.0;
+  double planarity_power = 2.0;      // CT-ICP weight w = a2D^power
+  double point_variance_m2 = 0.001;  // P_L of eq. (14)
+  double huber_m = 0.1;              // Huber threshold on the metric point-to-plane distance
+  std::size_t min_residuals = 50;    // fewer: the sweep is degraded and the prediction is kept
   // Outer rounds after the first re-search a keypoint's neighbours only if it moved more than this since its last
   // search; otherwise its plane is kept (the distance gate is re-checked). 0 = search every round.
   double reuse_plane_within_m = 0.02;
@@ -55,6 +60,7 @@ struct LidarModeConfig {
   double consistency_sigma_q_rad = 0.002;
   double cv_sigma_p_m = 1.0;  // per sweep; weak: 10 cm of disagreement costs as much as ~1 perfect plane
   double cv_sigma_q_rad = 0.1;
+  SweepCheckConfig check;  // a solution far from the prediction is solved again from it (sweep_check.hpp)
 };
 
 struct InputGuardConfig {
@@ -68,6 +74,7 @@ struct EstimatorConfig {
   Extrinsics extrinsics;
   PreprocessConfig preprocess;
   VoxelMapConfig map;
+  MapInsertionConfig map_insertion;  // which sweeps go into the map (map_insertion.hpp)
   LidarResidualConfig lidar;
   SolverConfig solver;
   LidarModeConfig lidar_mode;
