@@ -1,5 +1,7 @@
 #include "liwo/core/prediction.hpp"
 
+#include "liwo/core/so3.hpp"
+
 namespace liwo {
 
 NavState predictEnd(const NavState& prev_end, const Preintegration& preint, const Eigen::Vector3d& gravity_w,
@@ -56,6 +58,39 @@ Eigen::Isometry3d predictPoseAt(const NavState& from, std::span<const ImuSample>
   T.linear() = x.q.normalized().toRotationMatrix();
   T.translation() = x.p;
   return T;
+}
+
+ConstantVelocityPrediction predictConstantVelocity(const NavState& prev_end, const NavState& last_end,
+                                                   int64_t t_begin_ns, int64_t t_end_ns) {
+  const auto pose = [](const NavState& x) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = x.q.normalized().toRotationMatrix();
+    T.translation() = x.p;
+    return T;
+  };
+  const Eigen::Isometry3d T_rel = pose(prev_end).inverse() * pose(last_end);
+  const double dt_prev = static_cast<double>(last_end.t_ns - prev_end.t_ns);
+  const auto scaled = [&](double k) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = so3::exp(k * so3::log(T_rel.linear()));
+    T.translation() = k * T_rel.translation();
+    return T;
+  };
+  const Eigen::Isometry3d T_b = pose(last_end) * scaled(static_cast<double>(t_begin_ns - last_end.t_ns) / dt_prev);
+  const Eigen::Isometry3d T_be = scaled(static_cast<double>(t_end_ns - t_begin_ns) / dt_prev);
+  const Eigen::Isometry3d T_e = T_b * T_be;
+  ConstantVelocityPrediction out;
+  out.state.begin = last_end;
+  out.state.begin.t_ns = t_begin_ns;
+  out.state.begin.p = T_b.translation();
+  out.state.begin.q = Eigen::Quaterniond(T_b.linear()).normalized();
+  out.state.end = last_end;
+  out.state.end.t_ns = t_end_ns;
+  out.state.end.p = T_e.translation();
+  out.state.end.q = Eigen::Quaterniond(T_e.linear()).normalized();
+  out.motion_p = T_be.translation();
+  out.motion_q = Eigen::Quaterniond(T_be.linear()).normalized();
+  return out;
 }
 
 }  // namespace liwo

@@ -101,6 +101,7 @@ class Estimator {
 
  private:
   SweepResult reject(SweepResult r, SweepRejectReason reason);
+  void initialiseWithFirstSweep(const Sweep& sweep, int64_t span_ns, SweepResult& res);
   int64_t now() const { return now_ns_ ? now_ns_() : 0; }
 
   EstimatorConfig cfg_;

@@ -32,4 +32,16 @@ Eigen::Isometry3d predictPoseAt(const NavState& from, std::span<const ImuSample>
                                 std::span<const WheelSample> wheel, int64_t t_ns, const Eigen::Vector3d& gravity_w,
                                 const Eigen::Isometry3d& T_imu_wheel, bool use_wheel = true);
 
+// Lidar mode (no IMU): the sweep [t_begin_ns, t_end_ns] continues the motion from prev_end to last_end at constant
+// velocity (T_rel^k on SE(3), approximated by scaling translation and angle). motion_* is the predicted begin->end
+// motion in the begin frame, the mean of the motion prior.
+struct ConstantVelocityPrediction {
+  SweepState state;
+  Eigen::Vector3d motion_p = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond motion_q = Eigen::Quaterniond::Identity();
+};
+// Needs last_end.t_ns > prev_end.t_ns; velocities and biases are carried over from last_end.
+ConstantVelocityPrediction predictConstantVelocity(const NavState& prev_end, const NavState& last_end,
+                                                   int64_t t_begin_ns, int64_t t_end_ns);
+
 }  // namespace liwo
