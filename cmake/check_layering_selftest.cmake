@@ -64,14 +64,14 @@ set(include_cases
   "core/src/bad.cpp|#include \"liwo/daemon/pipeline.hpp\"|include: core/src/bad.cpp: 'liwo/daemon/pipeline.hpp' (core may not use daemon)"
   "core/include/liwo/core/bad.hpp|#include <liwo/config/estimator_config_yaml.hpp>|(core may not use config)"
   "core/src/bad2.cpp|#include <liwo/drivers/dbc.hpp>|(core may not use drivers)"
-  "core/src/bad3.cpp|  #  include \"liwo/tools/png.hpp\"|(core may not use tools)"
+  "core/src/bad3.cpp|  #  include \"liwo/tools/metrics.hpp\"|(core may not use tools)"
   "drivers/src/bad.cpp|#include \"liwo/tools/replay.hpp\"|(drivers may not use tools)"
   "drivers/include/liwo/drivers/bad.hpp|#include <liwo/daemon/queues.hpp>|(drivers may not use daemon)"
   "config/src/bad.cpp|#include \"liwo/drivers/dbc.hpp\"|include: config/src/bad.cpp: 'liwo/drivers/dbc.hpp' (config may not use drivers)"
   "config/include/liwo/config/bad.hpp|#include <liwo/daemon/config.hpp>|(config may not use daemon)"
-  "config/src/bad2.cpp|#include \"../../tools/include/liwo/tools/json.hpp\"|(config may not use tools)"
+  "config/src/bad2.cpp|#include \"../../tools/include/liwo/tools/metrics.hpp\"|(config may not use tools)"
   "daemon/src/bad.cpp|#include <liwo/tools/estimator_config_yaml.hpp>|include: daemon/src/bad.cpp: 'liwo/tools/estimator_config_yaml.hpp' (daemon may not use tools)"
-  "daemon/liwod.cpp|#include \"../tools/include/liwo/tools/png.hpp\"|(daemon may not use tools)")
+  "daemon/liwod.cpp|#include \"../tools/include/liwo/tools/metrics.hpp\"|(daemon may not use tools)")
 foreach(c ${include_cases})
   string(REPLACE "|" ";" parts "${c}")
   list(GET parts 0 file)

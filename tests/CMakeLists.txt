@@ -60,6 +60,13 @@ foreach(label unit integration concurrency vm)
   endforeach()
 endforeach()
 
+# nlohmann-json only where a test reads or writes JSON itself.
+foreach(t tools_metrics_json_test tools_latency_report_test liwod_can_faults_test)
+  if(TARGET ${t})
+    target_link_libraries(${t} PRIVATE nlohmann_json::nlohmann_json)
+  endif()
+endforeach()
+
 # Fuzz targets: with clang and LIWO_BUILD_FUZZERS, real libFuzzer binaries; otherwise a replay driver runs the
 # kept corpus plus deterministic mutations of it as an ordinary test (label fuzz).
 file(GLOB fuzz_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/*_fuzz.cpp)

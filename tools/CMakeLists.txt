@@ -2,7 +2,9 @@
 # each apps/liwo-NAME.cpp becomes the executable liwo-NAME.
 file(GLOB_RECURSE tools_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 if(tools_srcs)
-  liwo_library(liwo_tools PUBLIC_DEPS liwo_core liwo_drivers liwo_config yaml-cpp fmt::fmt)
+  # nlohmann_json: the JSON reports (metrics, latency, replay); private, no header of liwo_tools exposes it.
+  liwo_library(liwo_tools PUBLIC_DEPS liwo_core liwo_drivers liwo_config yaml-cpp fmt::fmt
+               PRIVATE_DEPS nlohmann_json::nlohmann_json)
   set(LIWO_TOOLS_LIB liwo_tools PARENT_SCOPE)
   set(tools_lib liwo_tools)
 endif()

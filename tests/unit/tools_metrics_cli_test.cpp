@@ -93,7 +93,7 @@ TEST_F(EvalCli, SummaryJsonAndPlots) {
   EXPECT_GT(valueOf(last, "ATE_RMSE_m"), 1.0);  // unaligned 2 % of up to 160 m
   const std::string json = slurp(p("r.json"));
   EXPECT_NE(json.find("\"ate\""), std::string::npos);
-  EXPECT_NE(json.find("\"segment_lengths_m\": [\n      20,\n      40\n    ]"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"segment_lengths_m\": [\n      20.0,\n      40.0\n    ]"), std::string::npos) << json;
   EXPECT_EQ(slurp(p("plot.png")).substr(1, 3), "PNG");
 
   const CliResult s =

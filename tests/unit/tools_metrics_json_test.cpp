@@ -1,64 +1,16 @@
-// The tiny JSON writer: escaping, numbers, structure, misuse detection; and the evaluation report it writes.
+// The evaluation (liwo-eval's report) and its JSON document (written with nlohmann-json): the keys in the order
+// docs/evaluation.md lists them, non-finite numbers as null, invalid UTF-8 in paths replaced instead of thrown.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <limits>
+#include <nlohmann/json.hpp>
 
-#include "liwo/tools/json.hpp"
 #include "liwo/tools/metrics.hpp"
 #include "test_data.hpp"
 
 namespace liwo {
 namespace {
-
-TEST(Json, QuotesAndEscapes) {
-  EXPECT_EQ(json::quote("plain"), "\"plain\"");
-  EXPECT_EQ(json::quote("a\"b\\c"), "\"a\\\"b\\\\c\"");
-  EXPECT_EQ(json::quote("l1\nl2\t\r\b\f"), "\"l1\\nl2\\t\\r\\b\\f\"");
-  EXPECT_EQ(json::quote(std::string("\x01\x1f", 2)), "\"\\u0001\\u001f\"");
-  EXPECT_EQ(json::quote(std::string("nul\0x", 5)), "\"nul\\u0000x\"");
-  EXPECT_EQ(json::quote("caf\xc3\xa9 \xe2\x82\xac \xf0\x9f\x9a\x97"),
-            "\"caf\xc3\xa9 \xe2\x82\xac \xf0\x9f\x9a\x97\"");
-  EXPECT_EQ(json::quote("bad\xff"), "\"bad\\ufffd\"");                  // not UTF-8
-  EXPECT_EQ(json::quote("\xc0\xaf"), "\"\\ufffd\\ufffd\"");             // overlong '/'
-  EXPECT_EQ(json::quote("\xed\xa0\x80"), "\"\\ufffd\\ufffd\\ufffd\"");  // a UTF-16 surrogate
-  EXPECT_EQ(json::quote("\xe2\x82"), "\"\\ufffd\\ufffd\"");             // truncated sequence
-}
-
-TEST(Json, NumbersRoundTripAndNonFiniteIsNull) {
-  EXPECT_EQ(json::number(0.1), "0.1");
-  EXPECT_EQ(json::number(-2.0), "-2");
-  EXPECT_EQ(std::stod(json::number(1.0 / 3.0)), 1.0 / 3.0);
-  EXPECT_EQ(json::number(std::numeric_limits<double>::quiet_NaN()), "null");
-  EXPECT_EQ(json::number(-INFINITY), "null");
-}
-
-TEST(Json, WriterStructure) {
-  json::Writer w;
-  w.beginObject();
-  w.field("a", 1).field("b", "x");
-  w.key("list").beginArray().value(1.5).value(true).null().beginObject().endObject().endArray();
-  w.key("empty").beginArray().endArray();
-  w.endObject();
-  EXPECT_EQ(w.str(),
-            "{\n  \"a\": 1,\n  \"b\": \"x\",\n  \"list\": [\n    1.5,\n    true,\n    null,\n    {}\n  ],\n"
-            "  \"empty\": []\n}\n");
-}
-
-TEST(Json, WriterMisuseThrows) {
-  json::Writer a;
-  a.beginObject();
-  EXPECT_THROW(a.value(1), std::logic_error);  // value without key
-  EXPECT_THROW(a.endArray(), std::logic_error);
-  EXPECT_THROW(a.str(), std::logic_error);  // still open
-  json::Writer b;
-  b.beginArray();
-  EXPECT_THROW(b.key("k"), std::logic_error);
-  json::Writer c;
-  c.value(1);
-  EXPECT_THROW(c.value(2), std::logic_error);
-  EXPECT_THROW(json::Writer().str(), std::logic_error);
-}
 
 eval::Trajectory drive(double scale) {
   eval::Trajectory t;
@@ -102,6 +54,68 @@ TEST(Evaluate, ReportOfAScaledEstimate) {
   EXPECT_NE(j.find("\"per_length\": ["), std::string::npos);
   EXPECT_NE(j.find("\"matched\": 600"), std::string::npos);
   EXPECT_EQ(j.find("nan"), std::string::npos);
+}
+
+std::vector<std::string> keysOf(const nlohmann::ordered_json& o) {
+  std::vector<std::string> k;
+  for (const auto& [key, value] : o.items()) k.push_back(key);
+  return k;
+}
+
+TEST(ReportJson, KeysInTheDocumentedOrder) {
+  eval::EvalOptions opt;
+  opt.segment_lengths_m = {20, 40};
+  const auto j =
+      nlohmann::ordered_json::parse(eval::reportJson(eval::evaluate(drive(1.0), drive(1.01), opt), "g", "e"));
+  using V = std::vector<std::string>;
+  EXPECT_EQ(keysOf(j), (V{"inputs", "options", "alignment", "ate", "drift", "rpe"}));
+  EXPECT_EQ(keysOf(j["inputs"]),
+            (V{"gt", "est", "gt_poses", "est_poses", "matched", "unmatched", "duration_s", "gt_length_m"}));
+  EXPECT_EQ(keysOf(j["options"]), (V{"align", "max_dt_s", "rpe_delta_s"}));
+  EXPECT_EQ(keysOf(j["alignment"]), (V{"scale", "rotation", "translation_m"}));
+  EXPECT_EQ(j["alignment"]["rotation"].size(), 3u);
+  EXPECT_EQ(j["alignment"]["rotation"][2].size(), 3u);
+  EXPECT_EQ(j["alignment"]["translation_m"].size(), 3u);
+  const V stats{"count", "rmse", "mean", "median", "std", "min", "max"};
+  for (const char* block : {"ate", "rpe"}) {
+    EXPECT_EQ(keysOf(j[block]["trans_m"]), stats) << block;
+    EXPECT_EQ(keysOf(j[block]["rot_deg"]), stats) << block;
+  }
+  EXPECT_EQ(keysOf(j["rpe"]), (V{"delta_s", "trans_m", "rot_deg"}));
+  EXPECT_EQ(keysOf(j["drift"]), (V{"count", "trans_pct", "rot_deg_per_100m", "segment_lengths_m", "per_length"}));
+  EXPECT_EQ(j["drift"]["segment_lengths_m"], nlohmann::ordered_json({20.0, 40.0}));
+  ASSERT_EQ(j["drift"]["per_length"].size(), 2u);
+  EXPECT_EQ(keysOf(j["drift"]["per_length"][0]), (V{"length_m", "count", "trans_pct", "rot_deg_per_100m"}));
+  EXPECT_TRUE(j["inputs"]["matched"].is_number_unsigned());  // counts are integers, not 601.0
+  EXPECT_EQ(j["inputs"]["matched"], 601);
+}
+
+TEST(ReportJson, NonFiniteNumbersAreNull) {
+  // What the report relies on: nlohmann-json writes NaN and infinities as null (JSON has no NaN).
+  EXPECT_EQ(nlohmann::json(std::numeric_limits<double>::quiet_NaN()).dump(), "null");
+  EXPECT_EQ(nlohmann::json(INFINITY).dump(), "null");
+  EXPECT_EQ(nlohmann::json(-INFINITY).dump(), "null");
+  eval::EvalOptions opt;
+  opt.segment_lengths_m = {1e6};  // longer than the path: no segment, the drift is NaN
+  const std::string text = eval::reportJson(eval::evaluate(drive(1.0), drive(1.0), opt), "g", "e");
+  EXPECT_EQ(text.find("nan"), std::string::npos);
+  EXPECT_NE(text.find("\"trans_pct\": null"), std::string::npos) << text;
+  const auto j = nlohmann::json::parse(text);
+  EXPECT_TRUE(j["drift"]["trans_pct"].is_null());
+  EXPECT_TRUE(j["drift"]["rot_deg_per_100m"].is_null());
+  EXPECT_EQ(j["drift"]["count"], 0);
+  EXPECT_TRUE(j["drift"]["per_length"].empty());
+}
+
+TEST(ReportJson, InvalidUtf8InPathsIsReplacedNotThrown) {
+  const eval::EvalReport r = eval::evaluate(drive(1.0), drive(1.0), {});
+  std::string text;
+  ASSERT_NO_THROW(text = eval::reportJson(r, "gt\xff\xfe.tum", "caf\xc3\xa9\xe2\x82.tum"));
+  const auto j = nlohmann::json::parse(text);                                    // valid JSON, valid UTF-8
+  EXPECT_EQ(j["inputs"]["gt"], "gt\xef\xbf\xbd\xef\xbf\xbd.tum");                // each bad byte is U+FFFD
+  EXPECT_EQ(j["inputs"]["est"].get<std::string>().rfind("caf\xc3\xa9", 0), 0u);  // valid UTF-8 kept
+  const std::string escaped = eval::reportJson(r, "tab\tquote\"nl\n\x01", "e");
+  EXPECT_NE(escaped.find(R"("gt": "tab\tquote\"nl\n\u0001")"), std::string::npos) << escaped;
 }
 
 TEST(Evaluate, DisjointTimesAreAnError) {

@@ -22,7 +22,7 @@
 #include <unistd.h>
 
 #include <cstdio>
-#include <liwo/tools/json.hpp>
+#include <nlohmann/json.hpp>
 #include <regex>
 #include <set>
 
@@ -499,40 +499,30 @@ TEST(LiwodCanFaults, Table) {
       continue;
     }
     printSummary(c, o);
-    liwo::json::Writer w;
-    w.beginObject();
-    w.field("name", c.name).field("what", c.what);
-    w.field("clean_stop", o.clean_stop).field("stop_s", o.chain.stop_s);
-    w.field("odometry", static_cast<uint64_t>(o.chain.odometry.size()));
-    w.field("published", static_cast<uint64_t>(o.published));
-    w.field("refused_after_tracking", static_cast<uint64_t>(o.refused_after_tracking));
-    w.field("not_published_after_tracking", static_cast<uint64_t>(o.not_published_after_tracking));
-    w.field("ate_m", o.ate_m)
-        .field("ate_max_m", o.ate_max_m)
-        .field("unmatched", static_cast<uint64_t>(o.unmatched));
-    w.field("fallback_sweeps", o.fallback_sweeps);
-    w.key("states").beginArray();
-    for (const auto& s : o.states) w.value(s);
-    w.endArray();
-    w.key("messages").beginArray();
-    for (const auto& s : o.messages) w.value(s);
-    w.endArray();
-    for (const auto& [label, map] : {std::pair{"counters", &o.counters}, std::pair{"decoder", &o.decoder},
-                                     std::pair{"replay_can", &o.replay_can}}) {
-      w.key(label).beginObject();
-      for (const auto& [k, v] : *map) w.field(k, v);
-      w.endObject();
-    }
-    w.key("faults").beginObject();
+    using Json = nlohmann::ordered_json;  // keys in the order of scripts/fault-table-can's columns
+    Json faults = Json::object();
     if (o.replay_faults && o.replay_faults.IsMap())
-      for (const auto& kv : o.replay_faults) w.field(kv.first.as<std::string>(), kv.second.as<uint64_t>());
-    w.endObject();
-    w.key("commands_at_s").beginArray();
-    for (const double t : o.chain.command_at_s) w.value(t);
-    w.endArray();
-    w.endObject();
-    std::string line = w.str();
-    line.erase(std::remove(line.begin(), line.end(), '\n'), line.end());
+      for (const auto& kv : o.replay_faults) faults[kv.first.as<std::string>()] = kv.second.as<uint64_t>();
+    const Json row = {{"name", c.name},
+                      {"what", c.what},
+                      {"clean_stop", o.clean_stop},
+                      {"stop_s", o.chain.stop_s},
+                      {"odometry", o.chain.odometry.size()},
+                      {"published", o.published},
+                      {"refused_after_tracking", o.refused_after_tracking},
+                      {"not_published_after_tracking", o.not_published_after_tracking},
+                      {"ate_m", o.ate_m},
+                      {"ate_max_m", o.ate_max_m},
+                      {"unmatched", o.unmatched},
+                      {"fallback_sweeps", o.fallback_sweeps},
+                      {"states", o.states},
+                      {"messages", o.messages},
+                      {"counters", o.counters},
+                      {"decoder", o.decoder},
+                      {"replay_can", o.replay_can},
+                      {"faults", faults},
+                      {"commands_at_s", o.chain.command_at_s}};
+    const std::string line = row.dump(-1, ' ', false, Json::error_handler_t::replace);  // one line
     std::printf("TABLE-ROW %s\n", line.c_str());
     std::fflush(stdout);
     EXPECT_TRUE(o.clean_stop) << c.name << "\n" << o.logs;

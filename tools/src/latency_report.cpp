@@ -5,9 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 
-#include "liwo/tools/json.hpp"
 #include "liwo/tools/line_parser.hpp"
 #include "liwo/tools/plot.hpp"
 
@@ -70,13 +70,14 @@ std::string msText(double v) {
   return std::isnan(v) ? "n/a" : fmt::format("{:.3f}", v);
 }
 
-void percentilesJson(json::Writer& w, const Percentiles& p) {
-  w.field("count", static_cast<uint64_t>(p.count))
-      .field("p50", p.p50)
-      .field("p90", p.p90)
-      .field("p99", p.p99)
-      .field("p99_9", p.p99_9)
-      .field("max", p.max);
+// The percentiles as JSON members, appended to the object o (NaN is written as null).
+void percentilesJson(nlohmann::ordered_json& o, const Percentiles& p) {
+  o["count"] = p.count;
+  o["p50"] = p.p50;
+  o["p90"] = p.p90;
+  o["p99"] = p.p99;
+  o["p99_9"] = p.p99_9;
+  o["max"] = p.max;
 }
 
 std::string percentilesLine(std::string_view name, const Percentiles& p) {
@@ -259,32 +260,26 @@ std::string summaryLine(const Report& r) {
 }
 
 std::string reportJson(const Report& r, const std::string& csv_path) {
-  json::Writer w;
-  w.beginObject();
-  w.field("csv", csv_path)
-      .field("sweeps", static_cast<uint64_t>(r.sweeps))
-      .field("published", static_cast<uint64_t>(r.published))
-      .field("duration_s", r.duration_s)
-      .field("deadline_ms", r.deadline_ms)
-      .field("deadline_misses", static_cast<uint64_t>(r.deadline_misses));
-  w.key("stages_ms").beginArray();
+  using Json = nlohmann::ordered_json;  // keys in the order written (docs/latency.md)
+  Json j = {{"csv", csv_path},
+            {"sweeps", r.sweeps},
+            {"published", r.published},
+            {"duration_s", r.duration_s},
+            {"deadline_ms", r.deadline_ms},
+            {"deadline_misses", r.deadline_misses}};
+  Json stages = Json::array();
   for (const auto& st : r.stages) {
-    w.beginObject().field("name", st.name).field("negative", static_cast<uint64_t>(st.negative));
-    percentilesJson(w, st.ms);
-    w.endObject();
+    Json s = {{"name", st.name}, {"negative", st.negative}};
+    percentilesJson(s, st.ms);
+    stages.push_back(std::move(s));
   }
-  w.endArray();
-  w.key("end_to_end_ms").beginObject();
-  percentilesJson(w, r.e2e_ms);
-  w.endObject();
-  w.key("cpu_ms").beginObject();
-  percentilesJson(w, r.cpu_ms);
-  w.endObject();
-  w.key("outcomes").beginObject();
-  for (const auto& [name, n] : r.outcomes) w.field(name, static_cast<uint64_t>(n));
-  w.endObject();
-  w.endObject();
-  return w.str();
+  j["stages_ms"] = std::move(stages);
+  percentilesJson(j["end_to_end_ms"], r.e2e_ms);
+  percentilesJson(j["cpu_ms"], r.cpu_ms);
+  j["outcomes"] = Json::object();
+  for (const auto& [name, n] : r.outcomes) j["outcomes"][name] = n;
+  // Invalid UTF-8 (e.g. in the CSV path or an outcome) becomes U+FFFD instead of an exception.
+  return j.dump(2, ' ', false, Json::error_handler_t::replace) + "\n";
 }
 
 void writeHistogram(const std::filesystem::path& path, const std::vector<SweepRow>& rows, double deadline_ms) {

@@ -5,10 +5,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <numeric>
 #include <stdexcept>
-
-#include "liwo/tools/json.hpp"
 
 namespace liwo::eval {
 
@@ -194,68 +193,53 @@ EvalReport evaluate(const Trajectory& gt, const Trajectory& est, const EvalOptio
 }
 
 namespace {
-void statsJson(json::Writer& w, std::string_view name, const ErrorStats& s) {
-  w.key(name).beginObject();
-  w.field("count", static_cast<uint64_t>(s.count));
-  w.field("rmse", s.rmse).field("mean", s.mean).field("median", s.median);
-  w.field("std", s.std).field("min", s.min).field("max", s.max);
-  w.endObject();
+nlohmann::ordered_json statsJson(const ErrorStats& s) {
+  return {{"count", s.count}, {"rmse", s.rmse}, {"mean", s.mean}, {"median", s.median},
+          {"std", s.std},     {"min", s.min},   {"max", s.max}};
 }
 }  // namespace
 
 std::string reportJson(const EvalReport& r, const std::string& gt_path, const std::string& est_path) {
-  json::Writer w;
-  w.beginObject();
-  w.key("inputs").beginObject();
-  w.field("gt", gt_path).field("est", est_path);
-  w.field("gt_poses", static_cast<uint64_t>(r.gt_poses)).field("est_poses", static_cast<uint64_t>(r.est_poses));
-  w.field("matched", static_cast<uint64_t>(r.pairs.gt.size()));
-  w.field("unmatched", static_cast<uint64_t>(r.pairs.unmatched));
-  w.field("duration_s", r.duration_s).field("gt_length_m", r.gt_length_m);
-  w.endObject();
-  w.key("options").beginObject();
-  w.field("align", toString(r.options.align)).field("max_dt_s", r.options.max_dt_s);
-  w.field("rpe_delta_s", r.options.rpe_delta_s);
-  w.endObject();
-  w.key("alignment").beginObject();
-  w.field("scale", r.ate.alignment.scale);
-  w.key("rotation").beginArray();
-  for (int i = 0; i < 3; ++i) {
-    w.beginArray();
-    for (int j = 0; j < 3; ++j) w.value(r.ate.alignment.R(i, j));
-    w.endArray();
-  }
-  w.endArray();
-  w.key("translation_m").beginArray();
-  for (int i = 0; i < 3; ++i) w.value(r.ate.alignment.t(i));
-  w.endArray();
-  w.endObject();
-  w.key("ate").beginObject();
-  statsJson(w, "trans_m", r.ate.trans_m);
-  statsJson(w, "rot_deg", r.ate.rot_deg);
-  w.endObject();
-  w.key("drift").beginObject();
-  w.field("count", static_cast<uint64_t>(r.drift.count));
-  w.field("trans_pct", r.drift.trans_pct).field("rot_deg_per_100m", r.drift.rot_deg_per_100m);
-  w.key("segment_lengths_m").beginArray();
-  for (double L : r.segment_lengths_m) w.value(L);
-  w.endArray();
-  w.key("per_length").beginArray();
-  for (const auto& seg : r.drift.per_length) {
-    w.beginObject();
-    w.field("length_m", seg.length_m).field("count", static_cast<uint64_t>(seg.count));
-    w.field("trans_pct", seg.trans_pct).field("rot_deg_per_100m", seg.rot_deg_per_100m);
-    w.endObject();
-  }
-  w.endArray();
-  w.endObject();
-  w.key("rpe").beginObject();
-  w.field("delta_s", r.rpe.delta_s);
-  statsJson(w, "trans_m", r.rpe.trans_m);
-  statsJson(w, "rot_deg", r.rpe.rot_deg);
-  w.endObject();
-  w.endObject();
-  return w.str();
+  using Json = nlohmann::ordered_json;  // keys in the order written, as docs/evaluation.md lists them
+  Json rotation = Json::array();
+  for (int i = 0; i < 3; ++i)
+    rotation.push_back({r.ate.alignment.R(i, 0), r.ate.alignment.R(i, 1), r.ate.alignment.R(i, 2)});
+  Json per_length = Json::array();
+  for (const auto& seg : r.drift.per_length)
+    per_length.push_back({{"length_m", seg.length_m},
+                          {"count", seg.count},
+                          {"trans_pct", seg.trans_pct},
+                          {"rot_deg_per_100m", seg.rot_deg_per_100m}});
+  const Json j = {
+      {"inputs",
+       {{"gt", gt_path},
+        {"est", est_path},
+        {"gt_poses", r.gt_poses},
+        {"est_poses", r.est_poses},
+        {"matched", r.pairs.gt.size()},
+        {"unmatched", r.pairs.unmatched},
+        {"duration_s", r.duration_s},
+        {"gt_length_m", r.gt_length_m}}},
+      {"options",
+       {{"align", toString(r.options.align)},
+        {"max_dt_s", r.options.max_dt_s},
+        {"rpe_delta_s", r.options.rpe_delta_s}}},
+      {"alignment",
+       {{"scale", r.ate.alignment.scale},
+        {"rotation", rotation},
+        {"translation_m", {r.ate.alignment.t.x(), r.ate.alignment.t.y(), r.ate.alignment.t.z()}}}},
+      {"ate", {{"trans_m", statsJson(r.ate.trans_m)}, {"rot_deg", statsJson(r.ate.rot_deg)}}},
+      {"drift",
+       {{"count", r.drift.count},
+        {"trans_pct", r.drift.trans_pct},
+        {"rot_deg_per_100m", r.drift.rot_deg_per_100m},
+        {"segment_lengths_m", r.segment_lengths_m},
+        {"per_length", per_length}}},
+      {"rpe",
+       {{"delta_s", r.rpe.delta_s}, {"trans_m", statsJson(r.rpe.trans_m)}, {"rot_deg", statsJson(r.rpe.rot_deg)}}},
+  };
+  // NaN and infinities are written as null; invalid UTF-8 in the paths becomes U+FFFD instead of throwing.
+  return j.dump(2, ' ', false, Json::error_handler_t::replace) + "\n";
 }
 
 }  // namespace liwo::eval

@@ -8,10 +8,10 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 
 #include "liwo/drivers/dbc.hpp"
-#include "liwo/tools/json.hpp"
 
 namespace liwo::replay {
 namespace {
@@ -376,34 +376,45 @@ std::string formatReport(const Report& r) {
 }
 
 std::string reportJson(const Report& r) {
-  json::Writer w;
-  w.beginObject();
-  w.field("rate", r.rate).field("wall_s", r.wall_s).field("loops", r.loops).field("interrupted", r.interrupted);
-  w.field("scheduling", r.scheduling);
-  w.key("streams").beginObject();
+  using Json = nlohmann::ordered_json;  // keys in the order written (docs/replay.md)
+  Json streams = Json::object();
   for (int i = 0; i < kStreamCount; ++i) {
     const StreamCounts& c = r.streams[static_cast<size_t>(i)];
-    w.key(streamName(static_cast<Stream>(i))).beginObject();
-    w.field("sent", c.sent).field("send_errors", c.send_errors).field("bytes", c.bytes);
-    w.endObject();
+    streams[std::string(streamName(static_cast<Stream>(i)))] = {
+        {"sent", c.sent}, {"send_errors", c.send_errors}, {"bytes", c.bytes}};
   }
-  w.endObject();
   const JitterStats& j = r.jitter;
-  w.key("jitter_us").beginObject();
-  w.field("count", j.count()).field("p50", j.percentileUs(0.5)).field("p99", j.percentileUs(0.99));
-  w.field("max", j.maxUs()).field("min", j.minUs()).field("early", j.early());
-  w.endObject();
   const FaultCounts& f = r.faults;
-  w.key("faults").beginObject();
-  w.field("imu_dropped", f.imu_dropped).field("imu_duplicated", f.imu_duplicated);
-  w.field("imu_reordered", f.imu_reordered).field("imu_corrupted", f.imu_corrupted).field("imu_nan", f.imu_nan);
-  w.field("lidar_gap_dropped", f.lidar_gap_dropped).field("wheel_gap_dropped", f.wheel_gap_dropped);
-  w.field("clock_jumped", f.clock_jumped).field("wheel_bad_checksum", f.wheel_bad_checksum);
-  w.field("wheel_counter_jumped", f.wheel_counter_jumped).field("wheel_bad_counter", f.wheel_bad_counter);
-  w.field("wheel_counter_wrapped", f.wheel_counter_wrapped);
-  w.endObject();
-  w.endObject();
-  return w.str();
+  const Json doc = {
+      {"rate", r.rate},
+      {"wall_s", r.wall_s},
+      {"loops", r.loops},
+      {"interrupted", r.interrupted},
+      {"scheduling", r.scheduling},
+      {"streams", streams},
+      {"jitter_us",
+       {{"count", j.count()},
+        {"p50", j.percentileUs(0.5)},
+        {"p99", j.percentileUs(0.99)},
+        {"max", j.maxUs()},
+        {"min", j.minUs()},
+        {"early", j.early()}}},
+      {"faults",
+       {{"imu_dropped", f.imu_dropped},
+        {"imu_duplicated", f.imu_duplicated},
+        {"imu_reordered", f.imu_reordered},
+        {"imu_corrupted", f.imu_corrupted},
+        {"imu_nan", f.imu_nan},
+        {"lidar_gap_dropped", f.lidar_gap_dropped},
+        {"wheel_gap_dropped", f.wheel_gap_dropped},
+        {"clock_jumped", f.clock_jumped},
+        {"wheel_bad_checksum", f.wheel_bad_checksum},
+        {"wheel_counter_jumped", f.wheel_counter_jumped},
+        {"wheel_bad_counter", f.wheel_bad_counter},
+        {"wheel_counter_wrapped", f.wheel_counter_wrapped}}},
+  };
+  // NaN and infinities become null; invalid UTF-8 becomes U+FFFD instead of an exception.
+  return doc.dump(2, ' ', false, Json::error_handler_t::replace) + "\n";
 }
 
 }  // namespace liwo::replay
