@@ -7,7 +7,22 @@ if(tools_srcs)
                PRIVATE_DEPS nlohmann_json::nlohmann_json)
   set(LIWO_TOOLS_LIB liwo_tools PARENT_SCOPE)
   set(tools_lib liwo_tools)
+  # The interpreter that runs plot/liwo-plot (tools/src/plot_script.cpp; $LIWO_PYTHON overrides it at run time).
+  set(LIWO_PLOT_PYTHON "/usr/bin/python3" CACHE STRING
+      "Python 3 with matplotlib and numpy for the plots of liwo-eval and liwo-latency (Debian: python3-matplotlib)")
+  target_compile_definitions(liwo_tools PRIVATE LIWO_PLOT_PYTHON="${LIWO_PLOT_PYTHON}")
 endif()
+
+# plot/liwo-plot (Python 3, matplotlib): the figures of liwo-eval and liwo-latency, which find it next to their
+# own executable: copied into this build folder at build time, installed to bin/ with the tools.
+# (Target liwo-plot-script: a target named liwo-plot would clash with the file in Ninja.)
+set(plot_script ${CMAKE_CURRENT_BINARY_DIR}/liwo-plot)
+add_custom_command(OUTPUT ${plot_script}
+  COMMAND ${CMAKE_COMMAND} -E copy ${CMAKE_CURRENT_SOURCE_DIR}/plot/liwo-plot ${plot_script}
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/plot/liwo-plot
+  COMMENT "Copying liwo-plot into the build tree")
+add_custom_target(liwo-plot-script ALL DEPENDS ${plot_script})
+install(PROGRAMS plot/liwo-plot DESTINATION ${CMAKE_INSTALL_BINDIR})
 file(GLOB apps CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apps/liwo-*.cpp)
 foreach(app ${apps})
   get_filename_component(name ${app} NAME_WE)
@@ -19,4 +34,9 @@ foreach(app ${apps})
     target_link_libraries(${name} PRIVATE liwo_daemon)
   endif()
   install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endforeach()
+foreach(name liwo-eval liwo-latency)  # the tools that run liwo-plot
+  if(TARGET ${name})
+    add_dependencies(${name} liwo-plot-script)
+  endif()
 endforeach()

@@ -3,6 +3,7 @@
 // figures, and the command line with its machine-readable last line.
 #include <fmt/format.h>
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -15,9 +16,11 @@
 #include <string>
 #include <vector>
 
+#include "figure_files.hpp"
 #include "liwo/daemon/status.hpp"
 #include "liwo/tools/latency_report.hpp"
 #include "liwo/tools/line_parser.hpp"
+#include "test_data.hpp"
 
 namespace liwo::latency {
 namespace {
@@ -292,20 +295,36 @@ class LatencyFiles : public ::testing::Test {
   fs::path dir_;
 };
 
-TEST_F(LatencyFiles, HistogramAndTimelineArePngFiles) {
+TEST(LatencyReport, FigureSamplesArePublishedSweepsSinceTheFirstLastPacket) {
+  // Sweeps 0-3 were published (3 late, still published), 4 was rejected; t from sweep 0's last packet (1.001 s).
+  EXPECT_EQ(samplesCsv(fiveSweeps()),
+            "t_s,e2e_ms,cpu_ms\n"
+            "0.000000,21.050000,10.000000\n"
+            "0.101000,12.200000,6.000000\n"
+            "0.200500,94.030000,80.000000\n"
+            "0.299500,101.410000,\n");  // no CPU stamp: empty, not 0
+  const std::vector<SweepRow> rejected(1, fiveSweeps().back());
+  EXPECT_THROW(samplesCsv(rejected), std::runtime_error);  // a clear error instead of an empty picture
+}
+
+TEST_F(LatencyFiles, HistogramAndTimelineAreDrawnByLiwoPlot) {
+  ::setenv("LIWO_PLOT_SCRIPT", (test::sourceDir() / "tools/plot/liwo-plot").c_str(), 1);
   const auto rows = fiveSweeps();
-  writeHistogram(dir_ / "h.png", rows, 100.0);
-  writeTimeline(dir_ / "t.png", rows, 100.0);
+  EXPECT_EQ(writeFigures(dir_ / "h.png", dir_ / "t.png", rows, 100.0), dir_ / "h.samples.csv");
+  EXPECT_EQ(slurp(dir_ / "h.samples.csv"), samplesCsv(rows));
   for (const char* name : {"h.png", "t.png"}) {
-    const std::string bytes = slurp(dir_ / name);
-    ASSERT_GT(bytes.size(), 1000u) << name;
-    EXPECT_EQ(bytes.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8)) << name;
+    const test::PngSize png = test::pngSize(slurp(dir_ / name));
+    EXPECT_TRUE(png.valid) << name;
+    EXPECT_GT(png.width, 100u) << name;
+    EXPECT_GT(png.height, 100u) << name;
   }
-  writeTimeline(dir_ / "t.svg", rows, 100.0);
-  EXPECT_NE(slurp(dir_ / "t.svg").find("<svg"), std::string::npos);
-  // Nothing published: a clear error instead of an empty picture.
-  std::vector<SweepRow> rejected(1, rows.back());
-  EXPECT_THROW(writeHistogram(dir_ / "x.png", rejected, 100.0), std::runtime_error);
+  EXPECT_EQ(writeFigures("", dir_ / "t.svg", rows, 100.0), dir_ / "t.samples.csv");
+  EXPECT_TRUE(test::isSvg(slurp(dir_ / "t.svg")));
+  // Nothing published: an error before any file is written.
+  const std::vector<SweepRow> rejected(1, rows.back());
+  EXPECT_THROW(writeFigures(dir_ / "x.png", "", rejected, 100.0), std::runtime_error);
+  EXPECT_FALSE(fs::exists(dir_ / "x.samples.csv"));
+  ::unsetenv("LIWO_PLOT_SCRIPT");
 }
 
 TEST_F(LatencyFiles, CommandLineReportAndSummaryLine) {
@@ -325,13 +344,40 @@ TEST_F(LatencyFiles, CommandLineReportAndSummaryLine) {
   const std::string last = text.substr(text.rfind('\n', text.size() - 2) + 1);
   // Values 10..29 ms, 10 sweeps each: p50 = 19, p99 = 29; misses: 26..29 ms = 4 values x 10 sweeps.
   EXPECT_EQ(last, "e2e_p50_ms=19.000 e2e_p99_ms=29.000 e2e_max_ms=29.000 deadline_misses=40 sweeps=200\n");
-  EXPECT_TRUE(fs::file_size(dir_ / "h.png") > 1000 && fs::file_size(dir_ / "t.png") > 1000);
+  EXPECT_TRUE(test::pngSize(slurp(dir_ / "h.png")).valid) << text;
+  EXPECT_TRUE(test::pngSize(slurp(dir_ / "t.png")).valid) << text;
+  EXPECT_NE(text.find("figure data: " + (dir_ / "h.samples.csv").string()), std::string::npos) << text;
   EXPECT_NE(slurp(dir_ / "r.json").find("\"sweeps\": 200"), std::string::npos);
 
   std::ofstream(dir_ / "bad.csv") << header() << "1,2,3\n";
   const std::string bad = bin.string() + " --csv " + (dir_ / "bad.csv").string() + " >" + out + " 2>&1";
   EXPECT_NE(std::system(bad.c_str()), 0);
   EXPECT_NE(slurp(out).find("bad.csv:2: expected 14 fields"), std::string::npos) << slurp(out);
+}
+
+// Without the plot script the figures fail clearly (naming the package), after the report, the JSON and the
+// summary line.
+TEST_F(LatencyFiles, MissingPlotterFailsClearlyAndKeepsTheReport) {
+  const fs::path bin = fs::path(LIWO_BINARY_DIR) / "tools" / "liwo-latency";
+  ASSERT_TRUE(fs::exists(bin)) << bin << " not built (build the liwo-latency target)";
+  std::ofstream(dir_ / "lat.csv") << header()
+                                  << row(0, 1'000'000'000, {1000, 0, 0, 0, 0, 0, 0, 5000}, 1'000'000, "published");
+  const std::string out = (dir_ / "out.txt").string(), err = (dir_ / "err.txt").string();
+  const std::string cmd = "LIWO_PLOT_SCRIPT=" + (dir_ / "no" / "liwo-plot").string() + " " + bin.string() +
+                          " --csv " + (dir_ / "lat.csv").string() + " --json " + (dir_ / "r.json").string() +
+                          " --histogram " + (dir_ / "h.png").string() + " >" + out + " 2>" + err;
+  const int status = std::system(cmd.c_str());
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1) << status;
+  const std::string e = slurp(err), o = slurp(out);
+  EXPECT_NE(e.find("liwo-latency: error: --histogram/--timeline: the plot script " +
+                   (dir_ / "no" / "liwo-plot").string() + " is missing"),
+            std::string::npos)
+      << e;
+  EXPECT_NE(e.find("apt-get install python3-matplotlib"), std::string::npos) << e;
+  EXPECT_NE(o.find("\ne2e_p50_ms=5.000 "), std::string::npos) << o;  // the summary line, still last
+  EXPECT_EQ(o.substr(o.rfind('\n', o.size() - 2) + 1).rfind("e2e_p50_ms=", 0), 0u) << o;
+  EXPECT_NE(slurp(dir_ / "r.json").find("\"sweeps\": 1"), std::string::npos);
+  EXPECT_FALSE(fs::exists(dir_ / "h.png"));
 }
 
 }  // namespace

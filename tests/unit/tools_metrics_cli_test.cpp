@@ -1,5 +1,5 @@
-// liwo-eval end to end: the exact command line, the machine-readable last line, the JSON and plot files, and
-// clear failures (file and line) on bad input.
+// liwo-eval end to end: the exact command line, the machine-readable last line, the JSON and plot files (PNG and
+// SVG drawn by liwo-plot), and clear failures: file and line on bad input, what to install without the plotter.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -11,6 +11,7 @@
 #include <iterator>
 #include <sstream>
 
+#include "figure_files.hpp"
 #include "liwo/tools/trajectory.hpp"
 
 namespace liwo {
@@ -53,9 +54,11 @@ class EvalCli : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  CliResult run(const std::string& args) {
+  CliResult run(const std::string& args) { return runWithEnv("", args); }
+  // With environment assignments (VAR=value ...) before the command.
+  CliResult runWithEnv(const std::string& env, const std::string& args) {
     const std::string cmd =
-        bin_.string() + " " + args + " >" + (dir_ / "out").string() + " 2>" + (dir_ / "err").string();
+        env + " " + bin_.string() + " " + args + " >" + (dir_ / "out").string() + " 2>" + (dir_ / "err").string();
     const int status = std::system(cmd.c_str());
     CliResult r;
     r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -94,14 +97,48 @@ TEST_F(EvalCli, SummaryJsonAndPlots) {
   const std::string json = slurp(p("r.json"));
   EXPECT_NE(json.find("\"ate\""), std::string::npos);
   EXPECT_NE(json.find("\"segment_lengths_m\": [\n      20.0,\n      40.0\n    ]"), std::string::npos) << json;
-  EXPECT_EQ(slurp(p("plot.png")).substr(1, 3), "PNG");
+  const test::PngSize png = test::pngSize(slurp(p("plot.png")));
+  EXPECT_TRUE(png.valid);
+  EXPECT_EQ(png.width, 1000u);  // 10 x 11.8 inches at 100 dpi
+  EXPECT_EQ(png.height, 1180u);
+  EXPECT_NE(r.out.find("plot: " + p("plot.png")), std::string::npos) << r.out;
+  // The figure's data beside it: the matched ground truth and the aligned estimate, one pose per matched pair.
+  EXPECT_EQ(eval::readTum(p("plot.gt-matched.tum")).size(), 201u);
+  EXPECT_EQ(eval::readTum(p("plot.aligned.tum")).size(), 201u);
 
   const CliResult s =
       run("--gt " + p("gt.tum") + " --est " + p("est.tum") + " --align sim3 --plot " + p("plot.svg"));
   ASSERT_EQ(s.rc, 0) << s.err;
   EXPECT_LT(valueOf(lastLine(s.out), "ATE_RMSE_m"), 1e-3);  // Sim(3) removes a pure scale error
   EXPECT_LT(valueOf(lastLine(s.out), "RPE_pct"), 1e-3);
-  EXPECT_EQ(slurp(p("plot.svg")).rfind("<svg", 0), 0u);
+  EXPECT_TRUE(test::isSvg(slurp(p("plot.svg"))));
+}
+
+// Without the plotter: exit 1 with what to install, after the metrics, the JSON and the result line.
+TEST_F(EvalCli, MissingPlotterFailsClearlyAndKeepsTheOtherOutputs) {
+  const std::string args =
+      " --gt " + p("gt.tum") + " --est " + p("est.tum") + " --json " + p("r.json") + " --plot " + p("plot.png");
+  const auto expectClearFailure = [&](const CliResult& r, const std::string& what) {
+    EXPECT_EQ(r.rc, 1) << what;
+    EXPECT_NE(r.err.find("liwo-eval: error: --plot " + p("plot.png") + ": "), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(what), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("apt-get install python3-matplotlib python3-numpy"), std::string::npos) << r.err;
+    EXPECT_EQ(lastLine(r.out).rfind("ATE_RMSE_m=", 0), 0u) << r.out;
+    EXPECT_NE(slurp(p("r.json")).find("\"rpe\""), std::string::npos);  // the whole report
+    EXPECT_FALSE(fs::exists(p("plot.png")));
+    fs::remove(p("r.json"));
+  };
+  expectClearFailure(runWithEnv("LIWO_PLOT_SCRIPT=" + p("nowhere/liwo-plot"), args),
+                     "the plot script " + p("nowhere/liwo-plot") + " is missing");
+  expectClearFailure(runWithEnv("LIWO_PYTHON=" + p("no-python3"), args),
+                     "cannot run the Python interpreter " + p("no-python3"));
+  // An interpreter without matplotlib: a package of that name that fails to import, first on its path.
+  fs::create_directories(dir_ / "hide" / "matplotlib");
+  std::ofstream(dir_ / "hide" / "matplotlib" / "__init__.py") << "raise ImportError('hidden by the test')\n";
+  const CliResult hidden = runWithEnv("PYTHONPATH=" + p("hide"), args);
+  expectClearFailure(hidden, "cannot import matplotlib or numpy");
+  EXPECT_NE(hidden.err.find("liwo-plot: error: the plots need matplotlib and numpy"), std::string::npos)
+      << hidden.err;
 }
 
 TEST_F(EvalCli, GarbageLineNamesFileAndLine) {

@@ -1,6 +1,6 @@
 // liwo-eval: accuracy of an estimated trajectory against ground truth (both TUM files): ATE after alignment,
-// KITTI-style drift, RPE over a time delta; optional JSON report and plot. The last line of the output is
-// machine-readable: "ATE_RMSE_m=<v> RPE_pct=<v> ...".
+// KITTI-style drift, RPE over a time delta; optional JSON report and plot (drawn by the matplotlib script
+// liwo-plot, docs/plotting.md). The last line of the output is machine-readable: "ATE_RMSE_m=<v> RPE_pct=<v> ...".
 #include <fmt/format.h>
 
 #include <CLI/CLI.hpp>
@@ -13,7 +13,7 @@
 
 #include "liwo/tools/line_parser.hpp"
 #include "liwo/tools/metrics.hpp"
-#include "liwo/tools/plot.hpp"
+#include "liwo/tools/plot_script.hpp"
 #include "liwo/tools/trajectory.hpp"
 
 namespace {
@@ -43,27 +43,16 @@ std::string statsText(const eval::ErrorStats& s, int decimals) {
                      s.mean, s.median, s.std, s.max, decimals);
 }
 
+// The data of the figure next to it (P.gt-matched.tum: the ground truth at the estimate's times, P.aligned.tum:
+// the aligned estimate; both usable with evo or any TUM tool), then liwo-plot draws it.
 void writePlot(const std::string& path, const eval::EvalReport& r) {
-  plot::Panel top;
-  top.title = fmt::format("Top view ({} aligned)", eval::toString(r.options.align));
-  top.x_label = "x [m]";
-  top.y_label = "y [m]";
-  top.equal_aspect = true;
-  plot::Series gt{"ground truth", {}, {40, 40, 40}, false, 2};
-  plot::Series est{"estimate", {}, {220, 80, 20}, false, 2};
-  for (const auto& p : r.pairs.gt) gt.xy.emplace_back(p.p.x(), p.p.y());
-  for (const auto& p : r.est_aligned) est.xy.emplace_back(p.p.x(), p.p.y());
-  top.series = {gt, est};
-  plot::Panel err;
-  err.title = fmt::format("Translation error (ATE rmse {:.3f} m)", r.ate.trans_m.rmse);
-  err.x_label = "time [s]";
-  err.y_label = "error [m]";
-  plot::Series e{"", {}, {30, 90, 200}, false, 2};
-  const double t0 = r.pairs.gt.front().t_s;
-  for (std::size_t i = 0; i < r.pairs.gt.size(); ++i)
-    e.xy.emplace_back(r.pairs.gt[i].t_s - t0, r.ate.trans_errors_m[i]);
-  err.series = {e};
-  plot::writeFigure(path, {top, err}, 1000, {820, 360});
+  const auto gt = plot::sidecar(path, ".gt-matched.tum");
+  const auto est = plot::sidecar(path, ".aligned.tum");
+  eval::writeTum(gt, r.pairs.gt);
+  eval::writeTum(est, r.est_aligned);
+  fmt::print("plot data: {} {}\n", gt.string(), est.string());
+  plot::run({"trajectory", "--gt", gt.string(), "--est", est.string(), "--out", path, "--align",
+             eval::toString(r.options.align)});
 }
 
 }  // namespace
@@ -75,7 +64,9 @@ int main(int argc, char** argv) {
   app.add_option("--gt", gt_path, "ground-truth trajectory (TUM)")->required();
   app.add_option("--est", est_path, "estimated trajectory (TUM)")->required();
   app.add_option("--json", json_path, "write every metric to this JSON file");
-  app.add_option("--plot", plot_path, "top view and error over time: PNG, or SVG when the name ends in .svg");
+  app.add_option("--plot", plot_path,
+                 "top view and error over time: PNG, or SVG when the name ends in .svg (drawn by liwo-plot, "
+                 "needs python3-matplotlib; writes P.aligned.tum and P.gt-matched.tum beside it)");
   app.add_option("--align", align, "alignment before ATE: se3, sim3 or none")->capture_default_str();
   app.add_option("--max-dt", max_dt_s, "largest ground-truth gap (s) to interpolate across")
       ->capture_default_str();
@@ -124,14 +115,25 @@ int main(int argc, char** argv) {
       if (!f) throw std::runtime_error(json_path + ": cannot write JSON report");
       fmt::print("JSON report: {}\n", json_path);
     }
+    // The plot last: when the plotter is missing, the metrics and the JSON are already out, and the result line
+    // is still the last line of the output.
+    std::string plot_error;
     if (!plot_path.empty()) {
-      writePlot(plot_path, r);
-      fmt::print("plot: {}\n", plot_path);
+      try {
+        writePlot(plot_path, r);
+        fmt::print("plot: {}\n", plot_path);
+      } catch (const std::exception& e) {
+        plot_error = e.what();
+      }
     }
     fmt::print("ATE_RMSE_m={:.6f} RPE_pct={:.6f} RPE_deg_per_100m={:.6f} ATE_rot_deg={:.6f} matched={}\n",
                r.ate.trans_m.rmse, r.drift.trans_pct, r.drift.rot_deg_per_100m, r.ate.rot_deg.rmse,
                r.pairs.gt.size());
     std::fflush(stdout);
+    if (!plot_error.empty()) {
+      fmt::print(stderr, "liwo-eval: error: --plot {}: {}\n", plot_path, plot_error);
+      return 1;
+    }
     return 0;
   } catch (const std::exception& e) {
     std::fflush(stdout);

@@ -9,7 +9,8 @@
 #include <stdexcept>
 
 #include "liwo/tools/line_parser.hpp"
-#include "liwo/tools/plot.hpp"
+#include "liwo/tools/output_file.hpp"
+#include "liwo/tools/plot_script.hpp"
 
 namespace liwo::latency {
 
@@ -103,15 +104,6 @@ std::vector<E2eSample> e2eSamples(const std::vector<SweepRow>& rows) {
   }
   if (out.empty()) throw std::runtime_error("no published sweep with a last-packet stamp: nothing to plot");
   return out;
-}
-
-plot::Series deadlineLine(double deadline_ms, bool vertical, double lo, double hi) {
-  plot::Series s{fmt::format("deadline {:g} ms", deadline_ms), {}, {200, 30, 30}, false, 1};
-  if (vertical)
-    s.xy = {{deadline_ms, lo}, {deadline_ms, hi}};
-  else
-    s.xy = {{lo, deadline_ms}, {hi, deadline_ms}};
-  return s;
 }
 
 }  // namespace
@@ -282,71 +274,28 @@ std::string reportJson(const Report& r, const std::string& csv_path) {
   return j.dump(2, ' ', false, Json::error_handler_t::replace) + "\n";
 }
 
-void writeHistogram(const std::filesystem::path& path, const std::vector<SweepRow>& rows, double deadline_ms) {
-  const auto samples = e2eSamples(rows);
-  std::vector<double> v;
-  for (const auto& s : samples) v.push_back(s.e2e_ms);
-  const Percentiles p = percentiles(v);
-  // About 50 bins of a 1/2/5 x 10^k width from 0 to the largest sample.
-  const double raw = std::max(p.max, 1e-3) / 50.0;
-  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
-  const double width = raw <= mag ? mag : raw <= 2 * mag ? 2 * mag : raw <= 5 * mag ? 5 * mag : 10 * mag;
-  const auto bins = static_cast<std::size_t>(std::floor(p.max / width)) + 1;
-  std::vector<std::size_t> count(bins, 0);
-  for (double x : v) ++count[std::min(bins - 1, static_cast<std::size_t>(std::max(0.0, x) / width))];
-  plot::Series outline{"sweeps", {}, {30, 90, 200}, false, 2};
-  outline.xy.emplace_back(0.0, 0.0);
-  std::size_t peak = 0;
-  for (std::size_t i = 0; i < bins; ++i) {  // a step outline: up, across, down per bin
-    const double c = static_cast<double>(count[i]);
-    outline.xy.emplace_back(static_cast<double>(i) * width, c);
-    outline.xy.emplace_back(static_cast<double>(i + 1) * width, c);
-    peak = std::max(peak, count[i]);
-  }
-  outline.xy.emplace_back(static_cast<double>(bins) * width, 0.0);
-  plot::Panel panel;
-  panel.title = fmt::format("End-to-end latency, {} sweeps: p50 {:.2f} p99 {:.2f} max {:.2f} ms", p.count, p.p50,
-                            p.p99, p.max);
-  panel.x_label = fmt::format("published - last packet [ms] (bin {:g} ms)", width);
-  panel.y_label = "sweeps";
-  // Headroom above the tallest bin, so that the legend (top left, where short latencies are) hides no bar.
-  const double top = 1.3 * static_cast<double>(peak);
-  plot::Series headroom{"", {{0.0, top}}, {255, 255, 255}, false, 1};  // one point: extends the range only
-  panel.series = {outline, headroom};
-  if (deadline_ms <= 1.5 * static_cast<double>(bins) * width)
-    panel.series.push_back(deadlineLine(deadline_ms, true, 0.0, top));
-  else
-    panel.title += fmt::format(" (deadline {:g} ms off scale)", deadline_ms);
-  plot::writeFigure(path, {panel}, 1000, {500});
+std::string samplesCsv(const std::vector<SweepRow>& rows) {
+  std::string out = "t_s,e2e_ms,cpu_ms\n";
+  for (const auto& s : e2eSamples(rows))
+    out += std::isnan(s.cpu_ms) ? fmt::format("{:.6f},{:.6f},\n", s.t_s, s.e2e_ms)
+                                : fmt::format("{:.6f},{:.6f},{:.6f}\n", s.t_s, s.e2e_ms, s.cpu_ms);
+  return out;
 }
 
-void writeTimeline(const std::filesystem::path& path, const std::vector<SweepRow>& rows, double deadline_ms) {
-  const auto samples = e2eSamples(rows);
-  plot::Series e2e{"end-to-end", {}, {30, 90, 200}, true, 1};
-  plot::Series cpu{"cpu", {}, {220, 80, 20}, true, 1};
-  double t_end = 0.0, e2e_max = 0.0;
-  for (const auto& s : samples) {
-    e2e.xy.emplace_back(s.t_s, s.e2e_ms);
-    if (!std::isnan(s.cpu_ms)) cpu.xy.emplace_back(s.t_s, s.cpu_ms);
-    t_end = std::max(t_end, s.t_s);
-    e2e_max = std::max(e2e_max, s.e2e_ms);
-  }
-  plot::Panel top;
-  top.title = fmt::format("End-to-end latency per sweep ({} published)", samples.size());
-  top.x_label = "time [s]";
-  top.y_label = "latency [ms]";
-  top.series = {e2e};
-  if (deadline_ms <= 1.5 * e2e_max) top.series.push_back(deadlineLine(deadline_ms, false, 0.0, t_end));
-  if (cpu.xy.empty()) {  // no CPU stamps: the latency panel alone
-    plot::writeFigure(path, {top}, 1000, {420});
-    return;
-  }
-  plot::Panel bottom;
-  bottom.title = "Estimator CPU time per sweep";
-  bottom.x_label = "time [s]";
-  bottom.y_label = "cpu [ms]";
-  bottom.series = {cpu};
-  plot::writeFigure(path, {top, bottom}, 1000, {420, 320});
+std::filesystem::path writeFigures(const std::filesystem::path& histogram, const std::filesystem::path& timeline,
+                                   const std::vector<SweepRow>& rows, double deadline_ms) {
+  if (histogram.empty() && timeline.empty()) throw std::invalid_argument("latency: no figure asked for");
+  const std::string csv = samplesCsv(rows);  // throws when nothing was published, before any file is written
+  const std::filesystem::path samples = plot::sidecar(histogram.empty() ? timeline : histogram, ".samples.csv");
+  std::ofstream f = tools::openOutputFile(samples);
+  f << csv;
+  tools::closeOutputFile(f, samples);
+  std::vector<std::string> args{"latency", "--samples", samples.string(), "--deadline-ms",
+                                fmt::format("{}", deadline_ms)};
+  if (!histogram.empty()) args.insert(args.end(), {"--histogram", histogram.string()});
+  if (!timeline.empty()) args.insert(args.end(), {"--timeline", timeline.string()});
+  plot::run(args);
+  return samples;
 }
 
 }  // namespace liwo::latency

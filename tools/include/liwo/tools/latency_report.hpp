@@ -1,6 +1,7 @@
 #pragma once
 // liwod's per-sweep latency CSV (logging.latency_csv) and the report liwo-latency makes of it: per-stage and
-// end-to-end percentiles, deadline misses, outcomes, CPU time per sweep, a histogram and a timeline figure.
+// end-to-end percentiles, deadline misses, outcomes, CPU time per sweep, and the data of a histogram and a
+// timeline figure (drawn by liwo-plot).
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -91,10 +92,16 @@ std::string reportText(const Report& r);
 std::string summaryLine(const Report& r);
 std::string reportJson(const Report& r, const std::string& csv_path);
 
-// End-to-end latency histogram (PNG, or SVG for a ".svg" name), the deadline marked. Throws std::runtime_error
-// when no sweep was published or the file cannot be written.
-void writeHistogram(const std::filesystem::path& path, const std::vector<SweepRow>& rows, double deadline_ms);
-// End-to-end latency and CPU time per sweep over time (s since the first sweep's last packet).
-void writeTimeline(const std::filesystem::path& path, const std::vector<SweepRow>& rows, double deadline_ms);
+// The samples the figures are drawn from, one line per published sweep with a last-packet stamp, after the
+// header "t_s,e2e_ms,cpu_ms": seconds since the first sweep's last packet, end-to-end latency, and estimator CPU
+// time (empty when the sweep has none). Throws std::runtime_error when no sweep qualifies (nothing to plot).
+std::string samplesCsv(const std::vector<SweepRow>& rows);
+
+// The end-to-end latency histogram (deadline marked) and/or the timeline of latency and CPU time per sweep (an
+// empty path: that figure is not drawn); PNG, or SVG for a ".svg" name. Writes samplesCsv next to the first
+// figure ("H.png" -> "H.samples.csv"), returns that path, and runs liwo-plot on it (plot_script.hpp). Throws
+// std::runtime_error when nothing was published, a file cannot be written, or the plotter fails or is missing.
+std::filesystem::path writeFigures(const std::filesystem::path& histogram, const std::filesystem::path& timeline,
+                                   const std::vector<SweepRow>& rows, double deadline_ms);
 
 }  // namespace liwo::latency
