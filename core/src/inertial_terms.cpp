@@ -41,6 +41,7 @@ std::optional<WheelSample> wheelAt(std::span<const WheelSample> wheel, int64_t t
     if (std::abs(edge.t_ns - t_ns) > max_gap_ns) return std::nullopt;
     out.left_mps = edge.left_mps;
     out.right_mps = edge.right_mps;
+    out.resolution_mps = edge.resolution_mps;
     return out;
   }
   const WheelSample& a = *(it - 1);
@@ -51,6 +52,7 @@ std::optional<WheelSample> wheelAt(std::span<const WheelSample> wheel, int64_t t
   const double f = static_cast<double>(t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
   out.left_mps = (1 - f) * a.left_mps + f * b.left_mps;
   out.right_mps = (1 - f) * a.right_mps + f * b.right_mps;
+  out.resolution_mps = std::max(a.resolution_mps, b.resolution_mps);
   if (!std::isfinite(out.left_mps) || !std::isfinite(out.right_mps)) return std::nullopt;
   return out;
 }
@@ -96,13 +98,13 @@ InertialTermsReport addInertialWheelTerms(InertialTermSink& sink, const StateBlo
     // Without IMU data the lever-arm rate term uses w = 0 (gyro := current bias estimate).
     const Eigen::Vector3d gyro = have_imu ? (at_begin ? preint->gyroAtBegin() : preint->gyroAtEnd())
                                           : Eigen::Map<const Eigen::Vector3d>(at_begin ? begin.bg : end.bg).eval();
-    sink.wheelVelocity(at_begin, w->speedMps(), gyro, T_ok, config.noise.wheel_speed_sigma_mps, sigma_lat,
+    sink.wheelVelocity(at_begin, w->speedMps(), gyro, T_ok, wheelSpeedSigmaMps(config.noise, *w), sigma_lat,
                        config.wheel_huber_sigmas);
     (at_begin ? rep.wheel_begin : rep.wheel_end) = true;
     ++rep.residual_blocks;
     if (config.use_yaw_rate && have_imu && config.track_width_m > 0.0) {
-      sink.yawRate(at_begin, *w, config.track_width_m, gyro, T_ok, config.noise.wheel_yaw_rate_sigma_radps,
-                   config.wheel_huber_sigmas);
+      sink.yawRate(at_begin, *w, config.track_width_m, gyro, T_ok,
+                   wheelYawRateSigmaRadps(config.noise, *w, config.track_width_m), config.wheel_huber_sigmas);
       (at_begin ? rep.yaw_rate_begin : rep.yaw_rate_end) = true;
       ++rep.residual_blocks;
     }

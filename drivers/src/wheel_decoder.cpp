@@ -234,6 +234,8 @@ std::optional<WheelSample> WheelDecoder::pushPulses(const CanFrame& f, uint64_t 
   }
   s.left_mps = dl / config_.ticks_per_rev * std::numbers::pi * config_.left_diameter_m / dt_s;
   s.right_mps = dr / config_.ticks_per_rev * std::numbers::pi * config_.right_diameter_m / dt_s;
+  s.resolution_mps = std::numbers::pi * std::max(config_.left_diameter_m, config_.right_diameter_m) /
+                     config_.ticks_per_rev / dt_s;
   restart(f, left, right);
   if (!(s.left_mps <= config_.max_speed_mps) || !(s.right_mps <= config_.max_speed_mps)) {
     ++stats_.absurd_jumps;  // e.g. an ECU reset of the counter; the next frame continues from this one

@@ -1,14 +1,14 @@
 // A simulated recording read back through the drivers' decoders matches what the simulator meant to write.
-#include "liwo/tools/recording_reader.hpp"
-
 #include <gtest/gtest.h>
-
-#include <cmath>
-#include <filesystem>
-#include <string>
-
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "liwo/tools/recording_reader.hpp"
 #include "liwo/tools/sim_config.hpp"
 #include "liwo/tools/sim_recorder.hpp"
 #include "liwo/tools/trajectory.hpp"
@@ -58,7 +58,8 @@ TEST_F(RecordingReaderTest, ImuAndWheelStreamsAreComplete) {
   int compared = 0;
   for (const WheelSample& w : r.wheel()) {
     const double t = 1e-9 * static_cast<double>(w.t_ns);
-    auto it = std::lower_bound(gt.begin(), gt.end(), t, [](const eval::StampedPose& p, double x) { return p.t_s < x; });
+    auto it =
+        std::lower_bound(gt.begin(), gt.end(), t, [](const eval::StampedPose& p, double x) { return p.t_s < x; });
     if (it == gt.begin() || it == gt.end() || std::next(it) == gt.end()) continue;
     const auto& a = *std::prev(it);
     const auto& b = *std::next(it);
@@ -93,6 +94,34 @@ TEST_F(RecordingReaderTest, SweepsAreTenHertzWithPointTimesInside) {
   }
   EXPECT_NEAR(n, 40, 2);  // 4 s at 600 rpm
   EXPECT_EQ(r.stats().lidar.bad_size + r.stats().lidar.wrong_model + r.stats().lidar.bad_block, 0u);
+}
+
+TEST_F(RecordingReaderTest, RotationsAreCutWhereAsked) {
+  // By default a rotation's first and last points meet at 0 deg (the LiDAR's +x, ahead); asked for 180 deg they
+  // meet behind, for 90 deg to the right (clockwise).
+  for (const std::optional<double> cut :
+       {std::optional<double>{}, std::optional<double>{180.0}, std::optional<double>{90.0}}) {
+    RecordingReader r(dir_, 1, cut);
+    const double want = cut.value_or(0.0);
+    EXPECT_NEAR(r.cutAzimuthDeg(), want, 1e-9);
+    Sweep s;
+    ASSERT_TRUE(r.nextSweep(s));  // the partial first one
+    int whole = 0;
+    while (r.nextSweep(s) && whole < 5) {
+      const auto azimuth = [](const Point& p) {
+        const double a = -std::atan2(static_cast<double>(p.y), static_cast<double>(p.x)) * 180.0 / M_PI;
+        return a < 0.0 ? a + 360.0 : a;
+      };
+      const auto first = std::min_element(s.points.begin(), s.points.end(),
+                                          [](const Point& a, const Point& b) { return a.t_ns < b.t_ns; });
+      const auto last = std::max_element(s.points.begin(), s.points.end(),
+                                         [](const Point& a, const Point& b) { return a.t_ns < b.t_ns; });
+      EXPECT_NEAR(std::remainder(azimuth(*first) - want, 360.0), 0.0, 1.0) << whole;
+      EXPECT_NEAR(std::remainder(azimuth(*last) - want, 360.0), 0.0, 1.0) << whole;
+      ++whole;
+    }
+    EXPECT_EQ(whole, 5);
+  }
 }
 
 TEST(RecordingReader, MissingFolderIsAClearError) {

@@ -331,10 +331,13 @@ TEST(SweepAssembler, NoAllocationPerPacketInSteadyState) {
 }
 
 TEST(SweepAssembler, AllocationCounterWorks) {
+  // The vector escapes through a volatile pointer, so the compiler may not elide either allocation.
+  static std::vector<int>* volatile escaped = nullptr;
   const uint64_t before = g_allocations.load();
-  auto* v = new std::vector<int>(100);
-  delete v;
-  EXPECT_EQ(g_allocations.load() - before, 2u);
+  escaped = new std::vector<int>(100);
+  const uint64_t counted = g_allocations.load() - before;
+  delete escaped;
+  EXPECT_EQ(counted, 2u);
 }
 
 }  // namespace

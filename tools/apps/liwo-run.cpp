@@ -12,11 +12,12 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <string>
 
+#include "liwo/config/estimator_config_yaml.hpp"
 #include "liwo/core/estimator.hpp"
 #include "liwo/core/output_frame.hpp"
-#include "liwo/config/estimator_config_yaml.hpp"
 #include "liwo/tools/import.hpp"
 #include "liwo/tools/kitti.hpp"
 #include "liwo/tools/recording_reader.hpp"
@@ -84,8 +85,9 @@ class RunOutput {
     if (csv_.is_open()) {
       const liwo::SweepReport& p = r.report;
       csv_ << fmt::format(
-          "{:.9f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{},{},{},{},{},{:.3f},{:.6g},{},{:.4g},{:.4g},{},{:.6f},{:.6f},{:.6f},{}\n", t_s,
-          ms(p.total_ns), ms(p.preprocess_ns), ms(p.associate_ns), ms(p.solve_ns), ms(p.map_update_ns),
+          "{:.9f},{:.3f},{:.3f},{:.3f},{:.3f},{:.3f},{},{},{},{},{},{:.3f},{:.6g},{},{:.4g},{:.4g},{},{:.6f},{:."
+          "6f},{:.6f},{}\n",
+          t_s, ms(p.total_ns), ms(p.preprocess_ns), ms(p.associate_ns), ms(p.solve_ns), ms(p.map_update_ns),
           r.accepted ? 1 : 0, liwo::statusName(r.status), p.residuals, p.outer_iterations, p.solver_iterations,
           p.degeneracy_min_eigenvalue, p.final_cost, p.budget_exceeded ? 1 : 0, p.wheel_chi2, p.wheel_yaw_chi2,
           p.wheel_slip ? 1 : 0, p.wheel_scale_left, p.wheel_scale_right, p.wheel_track_scale,
@@ -140,6 +142,11 @@ int main(int argc, char** argv) {
                  "frame whose poses the trajectory holds: vehicle (base_link: the rear-axle centre unless the "
                  "config or recording says otherwise), imu or lidar")
       ->check(CLI::IsMember({"vehicle", "imu", "lidar"}));
+  std::optional<double> cut_azimuth_deg;
+  app.add_option("--cut-azimuth", cut_azimuth_deg,
+                 "clockwise LiDAR azimuth (deg) where a rotation ends (recording, KAIST, NCLT hits); default 0, "
+                 "as liwod's sensors.lidar.cut_azimuth_deg")
+      ->check(CLI::Range(0.0, 360.0));
   std::string gt_output;
   app.add_option("--gt-output", gt_output,
                  "write the data set's ground truth as TUM (KITTI: velodyne frame; KAIST, NCLT: vehicle frame)");
@@ -196,8 +203,8 @@ int main(int argc, char** argv) {
       }
     } else if (format == "kaist" || format == "nclt") {
       // The data set's own files, read by the same code liwo-import uses (docs/import.md).
-      liwo::import::Dataset ds =
-          format == "kaist" ? liwo::import::openKaistDataset(input) : liwo::import::openNcltDataset(input);
+      liwo::import::Dataset ds = format == "kaist" ? liwo::import::openKaistDataset(input, cut_azimuth_deg)
+                                                   : liwo::import::openNcltDataset(input, cut_azimuth_deg);
       cfg.extrinsics.T_imu_lidar = ds.T_imu_lidar;
       cfg.extrinsics.T_imu_wheel = ds.T_imu_wheel;
       cfg.extrinsics.T_imu_vehicle = ds.T_imu_vehicle;
@@ -220,10 +227,11 @@ int main(int argc, char** argv) {
         liwo::eval::writeTum(gt_output, ds.ground_truth);
       }
     } else {
-      liwo::RecordingReader rec(input);
+      liwo::RecordingReader rec(input, 1, cut_azimuth_deg);
       // The recording says where its sensors sit and which way gravity points; the config keeps the rest.
       cfg.extrinsics = liwo::recordingExtrinsics(rec.manifest());
-      if (rec.manifest().wheel.track_width_m > 0.0) cfg.inertial.track_width_m = rec.manifest().wheel.track_width_m;
+      if (rec.manifest().wheel.track_width_m > 0.0)
+        cfg.inertial.track_width_m = rec.manifest().wheel.track_width_m;
       out.setFrame(cfg.extrinsics);
       liwo::Estimator est(cfg, steadyNowNs);
       const auto& imu = rec.imu();

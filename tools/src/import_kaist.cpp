@@ -38,14 +38,14 @@ eval::Trajectory vehicleGroundTruth(const std::vector<kaist::GlobalPose>& poses)
   return gt;
 }
 
-// The scans re-cut into rotations where the clockwise azimuth wraps through 0 (straight ahead), as the sweep
-// assembler cuts a recording's packets: the scan files begin wherever the driver cut them, so without this the
-// native and the imported paths would estimate different sweeps of the same drive. Files not in firing order
-// (docs/datasets.md) cannot be re-cut and stay one sweep each.
+// The scans re-cut into rotations where the clockwise azimuth crosses the cut angle (default 0, straight ahead),
+// as the sweep assembler cuts a recording's packets: the scan files begin wherever the driver cut them, so without
+// this the native and the imported paths would estimate different sweeps of the same drive. Files not in firing
+// order (docs/datasets.md) cannot be re-cut and stay one sweep each.
 class RotationCutter {
  public:
-  explicit RotationCutter(std::shared_ptr<std::vector<std::pair<int64_t, fs::path>>> files)
-      : files_(std::move(files)) {}
+  RotationCutter(std::shared_ptr<std::vector<std::pair<int64_t, fs::path>>> files, double cut_azimuth_deg)
+      : files_(std::move(files)), cut_deg_(cut_azimuth_deg) {}
 
   bool next(Sweep& out) {
     if (pending_file_) {
@@ -57,7 +57,8 @@ class RotationCutter {
     for (;;) {
       while (pos_ < buffer_.points.size()) {
         const Point& p = buffer_.points[pos_];
-        const double az = clockwiseDeg(p);
+        double az = clockwiseDeg(p) - cut_deg_;  // azimuth past the cut, [0, 360)
+        if (az < 0.0) az += 360.0;
         const bool wrapped = have_prev_ && az + 180.0 < prev_az_;
         prev_az_ = az;
         have_prev_ = true;
@@ -108,6 +109,7 @@ class RotationCutter {
   }
 
   std::shared_ptr<std::vector<std::pair<int64_t, fs::path>>> files_;
+  double cut_deg_;
   std::size_t file_ = 0, pos_ = 0;
   Sweep buffer_, current_;
   std::optional<Sweep> pending_file_;
@@ -118,7 +120,7 @@ class RotationCutter {
 
 }  // namespace
 
-Dataset openKaistDataset(const fs::path& dir) {
+Dataset openKaistDataset(const fs::path& dir, std::optional<double> cut_azimuth_deg) {
   if (!fs::is_directory(dir)) throw std::runtime_error(dir.string() + ": not a folder (a KAIST sequence folder)");
   const fs::path cal = dir / "calibration", sd = dir / "sensor_data";
   Dataset ds;
@@ -187,7 +189,8 @@ Dataset openKaistDataset(const fs::path& dir) {
   if (files->empty()) throw std::runtime_error(vlp.string() + ": no <stamp_ns>.bin files");
   std::sort(files->begin(), files->end());
   ds.sweep_count = files->size();
-  auto cutter = std::make_shared<RotationCutter>(files);
+  ds.cut_azimuth_deg = cut_azimuth_deg.value_or(0.0);
+  auto cutter = std::make_shared<RotationCutter>(files, ds.cut_azimuth_deg);
   ds.next_sweep = [cutter](Sweep& out) { return cutter->next(out); };
   return ds;
 }

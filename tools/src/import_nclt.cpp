@@ -71,11 +71,12 @@ void timeHitsByAzimuth(nclt::VelodynePacket& pk) {
     pk.points[i].t_ns += static_cast<int64_t>(std::llround((d[i] - d_min) * ns_per_deg));
 }
 
-// Rotations from the packet stream: a new sweep starts when the packets' first azimuth wraps past 0 deg.
+// Rotations from the packet stream: a new sweep starts when the packets' first azimuth crosses the cut angle.
 struct HitsSweeps {
-  explicit HitsSweeps(const fs::path& p) : reader(p) {}
+  HitsSweeps(const fs::path& p, double cut) : reader(p), cut_deg(cut) {}
   nclt::VelodyneHitsReader reader;
   std::optional<nclt::VelodynePacket> pending;
+  double cut_deg;
   double last_az = -1.0;
   uint64_t seq = 0;
 
@@ -94,7 +95,8 @@ struct HitsSweeps {
         if (pk.points.empty()) continue;
         timeHitsByAzimuth(pk);
       }
-      const double az = clockwiseAzimuthDeg(pk.points.front());
+      double az = clockwiseAzimuthDeg(pk.points.front()) - cut_deg;  // past the cut, [0, 360)
+      if (az < 0.0) az += 360.0;
       const bool wrapped = last_az >= 0.0 && az + 180.0 < last_az;
       last_az = az;
       if (wrapped && any) {
@@ -129,7 +131,7 @@ Eigen::Isometry3d ncltTImuLidar() {
   return F * T_body_velo;  // IMU frame = the body frame turned to REP-103 (MS25 assumed at the body origin)
 }
 
-Dataset openNcltDataset(const fs::path& dir) {
+Dataset openNcltDataset(const fs::path& dir, std::optional<double> cut_azimuth_deg) {
   if (!fs::is_directory(dir)) throw std::runtime_error(dir.string() + ": not a folder (an NCLT session folder)");
   Dataset ds;
   ds.format = "nclt";
@@ -189,7 +191,8 @@ Dataset openNcltDataset(const fs::path& dir) {
   }
 
   if (const auto hits = findLidar(dir, "velodyne_hits.bin")) {
-    auto src = std::make_shared<HitsSweeps>(*hits);
+    ds.cut_azimuth_deg = cut_azimuth_deg.value_or(0.0);
+    auto src = std::make_shared<HitsSweeps>(*hits, ds.cut_azimuth_deg);
     ds.next_sweep = [src](Sweep& out) { return src->next(out); };
   } else if (const auto sync = findLidar(dir, "velodyne_sync")) {
     auto files = std::make_shared<std::vector<fs::path>>();

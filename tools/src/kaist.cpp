@@ -17,7 +17,7 @@ namespace {
 using text::Line;
 using text::ParseError;
 
-constexpr double kFiringSpreadDeg = 5.0;           // points of one firing lie within this of each other
+constexpr double kFiringSpreadDeg = 5.0;             // points of one firing lie within this of each other
 constexpr std::size_t kMinFiringOrderPoints = 1000;  // fewer points cannot show a rotation
 
 double wrap360Deg(double deg) {
@@ -150,6 +150,7 @@ std::vector<WheelSample> wheelSpeeds(const std::vector<EncoderSample>& enc, cons
     const double d_right = static_cast<double>(enc[i].right_count) - static_cast<double>(enc[i - 1].right_count);
     w.left_mps = d_left * left_m_per_count / dt_s;
     w.right_mps = d_right * right_m_per_count / dt_s;
+    w.resolution_mps = std::max(left_m_per_count, right_m_per_count) / dt_s;
     out.push_back(w);
   }
   return out;

@@ -70,14 +70,17 @@ eval::Trajectory recordingGroundTruth(const std::filesystem::path& dir_or_manife
   return gt;
 }
 
-RecordingReader::RecordingReader(const std::filesystem::path& dir_or_manifest, int slices_per_rotation) {
-  manifest_path_ = std::filesystem::is_directory(dir_or_manifest) ? dir_or_manifest / "manifest.yaml"
-                                                                    : dir_or_manifest;
+RecordingReader::RecordingReader(const std::filesystem::path& dir_or_manifest, int slices_per_rotation,
+                                 std::optional<double> cut_azimuth_deg) {
+  manifest_path_ =
+      std::filesystem::is_directory(dir_or_manifest) ? dir_or_manifest / "manifest.yaml" : dir_or_manifest;
   manifest_ = loadManifest(manifest_path_);
   const velodyne::DecoderConfig dc = lidarDecoderConfig(manifest_.lidar);
   decoder_ = std::make_unique<velodyne::PacketDecoder>(dc);
   velodyne::SweepAssemblerConfig sc;
   sc.slices_per_rotation = std::max(1, slices_per_rotation);
+  sc.cut_azimuth_deg = cut_azimuth_deg.value_or(0.0);
+  cut_azimuth_deg_ = sc.cut_azimuth_deg;
   assembler_ = std::make_unique<velodyne::SweepAssembler>(dc.model, sc);
   loadImuAndWheel();
   const auto pcap_path = resolveInRecording(manifest_path_, manifest_.lidar_imu_pcap);

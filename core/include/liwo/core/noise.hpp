@@ -7,6 +7,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "liwo/core/types.hpp"
+
 namespace liwo {
 
 struct ImuWheelNoise {
@@ -20,6 +22,20 @@ struct ImuWheelNoise {
   double wheel_lateral_sigma_mps = 0.1;         // one observation, lateral/vertical (non-holonomic) axes
   double wheel_yaw_rate_sigma_radps = 0.02;     // (v_r - v_l) / track vs gyro z
 };
+
+// Sigma of one wheel-speed observation: the configured sigma and the pulse rounding of the sample. Each side's
+// speed is off by a difference of two roundings, uniform over one step each (variance step^2 / 6); the mean of
+// the two sides halves that: step^2 / 12. A 96-pulse wheel at 50 Hz steps by ~1 m/s, so this dominates there;
+// a 4096-pulse encoder at 100 Hz adds 0.014 m/s.
+inline double wheelSpeedSigmaMps(const ImuWheelNoise& n, const WheelSample& w) {
+  return std::sqrt(n.wheel_speed_sigma_mps * n.wheel_speed_sigma_mps + w.resolution_mps * w.resolution_mps / 12.0);
+}
+// Sigma of the wheel yaw rate (v_r - v_l) / track: both sides' rounding, 2 step^2 / 6, over track^2.
+inline double wheelYawRateSigmaRadps(const ImuWheelNoise& n, const WheelSample& w, double track_width_m) {
+  const double q =
+      track_width_m > 0.0 ? w.resolution_mps * w.resolution_mps / (3.0 * track_width_m * track_width_m) : 0.0;
+  return std::sqrt(n.wheel_yaw_rate_sigma_radps * n.wheel_yaw_rate_sigma_radps + q);
+}
 
 // Whitening matrix S with S^T S = cov^-1 (symmetric square root of the information). Eigenvalues below
 // min_eig are clamped so that a near-singular covariance gives a large but finite weight, never NaN.

@@ -22,6 +22,9 @@ struct WheelSample {
   int64_t t_ns = 0;
   double left_mps = 0.0;
   double right_mps = 0.0;
+  // Pulse counters: the speed step of one pulse over the sample's interval (larger wheel), m/s; a speed is a
+  // whole number of steps, so its rounding error is uniform over one step per side. 0: a speed signal.
+  double resolution_mps = 0.0;
   double speedMps() const { return 0.5 * (left_mps + right_mps); }
 };
 

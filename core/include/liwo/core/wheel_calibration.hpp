@@ -12,6 +12,7 @@
 // told apart by size and persistence: an innovation beyond gate_sigmas (a slip, a skid) is refused, a small
 // lasting one moves the scale. docs/estimator-math.md.
 #include <Eigen/Core>
+#include <algorithm>
 #include <cstdint>
 
 #include "liwo/core/types.hpp"
@@ -34,7 +35,9 @@ struct WheelCalibrationConfig {
 
 struct WheelScale {
   double left = 1.0, right = 1.0, track = 1.0;  // s_l, s_r, c
-  WheelSample apply(const WheelSample& w) const { return {w.t_ns, left * w.left_mps, right * w.right_mps}; }
+  WheelSample apply(const WheelSample& w) const {
+    return {w.t_ns, left * w.left_mps, right * w.right_mps, std::max(left, right) * w.resolution_mps};
+  }
 };
 
 // What one sweep gives the filter; valid = false skips the update (the prediction still runs).

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,9 +35,9 @@ struct Dataset {
   // The vehicle frame (base_link): the frame the data set's ground truth is given in (KAIST: its vehicle frame,
   // NCLT: the Segway body frame, which is the MS25's).
   Eigen::Isometry3d T_imu_vehicle = Eigen::Isometry3d::Identity();
-  std::vector<ImuSample> imu;                                     // IMU frame, time order
-  double imu_rate_hz = 100.0;                                     // from the median sample interval
-  double gyro_noise_density = 0.0, acc_noise_density = 0.0;       // datasheet-order values (docs/import.md)
+  std::vector<ImuSample> imu;                                // IMU frame, time order
+  double imu_rate_hz = 100.0;                                // from the median sample interval
+  double gyro_noise_density = 0.0, acc_noise_density = 0.0;  // datasheet-order values (docs/import.md)
   double gyro_bias_random_walk = 0.0, acc_bias_random_walk = 0.0;
   std::vector<WheelSample> wheel;   // speeds (m/s) for the estimator (KAIST: from the encoder counts)
   std::vector<PulseSample> pulses;  // KAIST only: the raw counts (empty for NCLT, whose file has speeds)
@@ -47,17 +48,19 @@ struct Dataset {
   std::string ground_truth_source;
   // Streams the LiDAR sweeps (LiDAR frame, per-point times) in time order; false at the end.
   std::function<bool(Sweep&)> next_sweep;
-  std::size_t sweep_count = 0;  // 0 when not known in advance
+  std::size_t sweep_count = 0;   // 0 when not known in advance
+  double cut_azimuth_deg = 0.0;  // where next_sweep cuts the rotations (clockwise LiDAR azimuth)
 };
 
 // KAIST Complex Urban: calibration/{Vehicle2IMU,Vehicle2LeftVLP,EncoderParameter}.txt,
 // sensor_data/{xsens_imu,encoder}.csv, sensor_data/VLP_left/*.bin, global_pose.csv (optional).
 // Throws text::ParseError (FILE:LINE) or std::runtime_error naming the missing file.
-Dataset openKaistDataset(const std::filesystem::path& dir);
+// cut_azimuth_deg: where the scans are re-cut into rotations (default 0, as the recording reader).
+Dataset openKaistDataset(const std::filesystem::path& dir, std::optional<double> cut_azimuth_deg = std::nullopt);
 
 // NCLT: sensors/{ms25,wheels}.csv, ground_truth/groundtruth_*.csv (optional), and the LiDAR either as
 // velodyne_data/[<date>/]velodyne_hits.bin (preferred: per-packet times) or velodyne_sync/*.bin.
-Dataset openNcltDataset(const std::filesystem::path& dir);
+Dataset openNcltDataset(const std::filesystem::path& dir, std::optional<double> cut_azimuth_deg = std::nullopt);
 
 // The NCLT extrinsics we assume (docs/import.md): Velodyne -> body from the dataset's published sensor-to-body
 // transform, MS25 at the body origin with the body's axes; both converted from x fwd/y right/z down to REP-103.

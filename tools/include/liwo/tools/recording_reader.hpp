@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -40,7 +41,10 @@ struct RecordingReadStats {
 class RecordingReader {
  public:
   // Throws std::runtime_error (ManifestError for the manifest) naming the file and the problem.
-  explicit RecordingReader(const std::filesystem::path& dir_or_manifest, int slices_per_rotation = 1);
+  // Rotations are cut where the clockwise azimuth crosses cut_azimuth_deg (default 0: the LiDAR's +x), as liwod's
+  // sensors.lidar.cut_azimuth_deg.
+  explicit RecordingReader(const std::filesystem::path& dir_or_manifest, int slices_per_rotation = 1,
+                           std::optional<double> cut_azimuth_deg = std::nullopt);
   ~RecordingReader();
   RecordingReader(const RecordingReader&) = delete;
   RecordingReader& operator=(const RecordingReader&) = delete;
@@ -54,6 +58,7 @@ class RecordingReader {
   // Throws std::runtime_error when the pcap is corrupt (the sweeps before it were delivered).
   bool nextSweep(Sweep& out);
   const RecordingReadStats& stats() const { return stats_; }
+  double cutAzimuthDeg() const { return cut_azimuth_deg_; }
 
  private:
   void loadImuAndWheel();
@@ -68,6 +73,7 @@ class RecordingReader {
   std::unique_ptr<velodyne::SweepAssembler> assembler_;
   bool flushed_ = false;
   RecordingReadStats stats_;
+  double cut_azimuth_deg_ = 0.0;
 };
 
 }  // namespace liwo
