@@ -188,6 +188,7 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
     rep.time_jump = true;
     ++counters_.time_jumps;
     have_prev_end_ = false;  // the last motion says nothing about motion after a long gap
+    have_pending_ = false;
   }
   // liwo: the wheels as calibrated so far (the raw samples stay in wheel_ for the calibration's own update).
   std::span<const WheelSample> wheel = wheel_.span();
@@ -239,24 +240,36 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   RegistrationWorkspace& reg = ws.registration;
   if (!solveSweep(cfg_, now_ns_, ws.kps, map_, terms, reg, b, e, rep))
     return reject(res, SweepRejectReason::kSolverFailure);
-  // Lidar mode: a solution far from the constant-velocity prediction is re-solved from the prediction with a
-  // tight motion prior, and kept out of the map (sweep_check.hpp).
+  // Lidar mode: a solution far from the prediction (constant velocity; zero motion for a degraded sweep without
+  // one) is re-solved from the prediction with a tight motion prior and kept out of the map, unless it continues
+  // the last retried sweep's own motion, which it then confirms (sweep_check.hpp).
   bool retried = false;
-  if (!inertial && have_cv) {
-    const SweepCheck chk = checkAgainstPrediction(poseOf(pred.end), poseOf(e), cfg_.lidar_mode.check);
+  const NavState* motion_from = &last_end_;  // the end this sweep's motion (its velocity) is measured from
+  const SweepCheckConfig& cc = cfg_.lidar_mode.check;
+  const bool check_start = !inertial && !have_cv && cc.check_start &&
+                           translationInformationMin(reg.assoc) < cfg_.solver.degenerate_min_eigenvalue;
+  if (!inertial && (have_cv || check_start)) {
+    const SweepCheck chk = checkAgainstPrediction(poseOf(pred.end), poseOf(e), cc);
     rep.prediction_deviation_m = chk.translation_m;
-    if (!chk.plausible) {
+    if (!chk.plausible && have_pending_ && confirmPendingMotion(t_b_ns, sweep.t_end_ns, terms, b, e, rep)) {
+      motion_from = &pending_free_;
+      rep.motion_confirmed = true;
+      ++counters_.motions_confirmed;
+    } else if (!chk.plausible) {
       retried = true;
       rep.sweep_retried = true;
       ++counters_.sweeps_retried;
+      pending_from_ = last_end_;
+      pending_free_ = e.toState();
       b = StateBlocks::fromState(pred.begin);
       e = StateBlocks::fromState(pred.end);
-      terms.cv_sigma_p_m = cfg_.lidar_mode.check.retry_sigma_p_m;
-      terms.cv_sigma_q_rad = cfg_.lidar_mode.check.retry_sigma_q_rad;
+      terms.cv_sigma_p_m = cc.retry_sigma_p_m;
+      terms.cv_sigma_q_rad = cc.retry_sigma_q_rad;
       if (!solveSweep(cfg_, now_ns_, ws.kps, map_, terms, reg, b, e, rep))
         return reject(res, SweepRejectReason::kSolverFailure);
     }
   }
+  have_pending_ = retried;
   if (rep.budget_exceeded) ++counters_.budget_stops;
   const int64_t tc = now();
   res.covariance_end = sweepEndCovariance(reg, b, e, res.covariance_end);
@@ -284,14 +297,14 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   rep.wheel_calibration_converged = wheel_cal_.converged();
   if (!inertial)
     res.state.begin.v = res.state.end.v =
-        (res.state.end.p - last_end_.p) / (1e-9 * static_cast<double>(sweep.t_end_ns - last_end_.t_ns));
+        (res.state.end.p - motion_from->p) / (1e-9 * static_cast<double>(sweep.t_end_ns - motion_from->t_ns));
   if (retried) {  // an uncertain pose: keep the sweep out of the map
     map_.removeFarVoxels(res.state.end.p);
     rep.map_points = map_.numPoints();
   } else {
     addToMap(res.state, down);
   }
-  prev_end_ = last_end_;
+  prev_end_ = *motion_from;
   have_prev_end_ = true;
   last_end_ = res.state.end;
   // IMU/wheel samples older than the new window start (with 1 s of margin for interpolation) are no longer needed.
@@ -304,6 +317,26 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   res.status = status_;
   rep.total_ns = now() - t_start;
   return res;
+}
+
+// Lidar mode: the last retried sweep's own solution, continued at the motion it had from the end before it. If this
+// sweep, solved from there (tied to that solution by the consistency prior), lands within the check's limits of
+// where that motion predicts, the motion is real: a start while driving, seen by two sweeps in a row (a failed
+// registration does not repeat itself at constant velocity). Then (b, e) hold that solution.
+bool Estimator::confirmPendingMotion(int64_t t_b_ns, int64_t t_e_ns, const RegistrationTerms& terms, StateBlocks& b,
+                                     StateBlocks& e, SweepReport& rep) {
+  if (pending_free_.t_ns <= pending_from_.t_ns) return false;
+  const ConstantVelocityPrediction alt = predictConstantVelocity(pending_from_, pending_free_, t_b_ns, t_e_ns);
+  RegistrationTerms t = terms;
+  t.last_end = &pending_free_;
+  t.cv_dp = alt.motion_p;
+  t.cv_dq = alt.motion_q;
+  StateBlocks b2 = StateBlocks::fromState(alt.state.begin), e2 = StateBlocks::fromState(alt.state.end);
+  if (!solveSweep(cfg_, now_ns_, ws_->kps, map_, t, ws_->registration, b2, e2, rep)) return false;
+  if (!checkAgainstPrediction(poseOf(alt.state.end), poseOf(e2), cfg_.lidar_mode.check).plausible) return false;
+  b = b2;
+  e = e2;
+  return true;
 }
 
 // The first sweep: the world frame is gravity-aligned at the IMU from the standstill (lio / liwo, yaw 0), or the

@@ -26,6 +26,9 @@
 
 namespace liwo {
 
+struct RegistrationTerms;  // core/src/sweep_registration.hpp
+struct StateBlocks;        // manifold.hpp
+
 enum class EstimatorStatus { kInitialising, kTracking, kDegraded };
 
 enum class SweepRejectReason {
@@ -67,6 +70,7 @@ struct EstimatorCounters {
   uint64_t budget_stops = 0;
   uint64_t degraded_sweeps = 0;
   uint64_t sweeps_retried = 0;  // lidar mode: re-solved from the prediction (SweepReport::sweep_retried)
+  uint64_t motions_confirmed = 0;  // lidar mode: a retried sweep's motion confirmed (SweepReport::motion_confirmed)
   uint64_t invalid_points = 0;
   uint64_t imu_rejected = 0;  // non-finite or non-monotonic samples
   uint64_t wheel_rejected = 0;
@@ -102,6 +106,8 @@ class Estimator {
  private:
   SweepResult reject(SweepResult r, SweepRejectReason reason);
   void initialiseWithFirstSweep(const Sweep& sweep, int64_t span_ns, SweepResult& res);
+  bool confirmPendingMotion(int64_t t_b_ns, int64_t t_e_ns, const RegistrationTerms& terms, StateBlocks& b,
+                            StateBlocks& e, SweepReport& rep);
   int64_t now() const { return now_ns_ ? now_ns_() : 0; }
 
   EstimatorConfig cfg_;
@@ -117,6 +123,9 @@ class Estimator {
   Eigen::Isometry3d map_pose_ = Eigen::Isometry3d::Identity();  // end pose of the last sweep added to the map
   bool have_map_pose_ = false;
   bool have_prev_end_ = false;
+  // Lidar mode: the last retried sweep's own (first) solution and the end it started from (sweep_check.hpp).
+  NavState pending_from_, pending_free_;
+  bool have_pending_ = false;
   StaticInitializer static_init_;
   Eigen::Vector3d gravity_w_{0.0, 0.0, -9.80665};
   // Contiguous FIFOs of about the last 10 s at 1 kHz: no allocation per sample, spans without copies.

@@ -5,6 +5,17 @@
 // parked cars, a long wall), not motion. Such a sweep is solved again from the prediction with a tight motion
 // prior, and it does not go into the map: one failed sweep is caught and recovered instead of being extrapolated
 // by the next prediction (a 1 m jump predicts the next one) and written into the map.
+//
+// The sweep after the first (and the first after a time jump) has no constant-velocity prediction: it is predicted
+// at zero motion, and if its registration is degraded (translation information below
+// solver.degenerate_min_eigenvalue) it is checked against that too (check_start). A car at rest during the first
+// sweep moves a few centimetres in the next, so a metre there is a failed registration: in open terrain (hills,
+// where the horizontal constraint comes from a few tree crowns whose planes, fitted to one sweep's sparse rings,
+// are biased) the second sweep at rest lands 0.8 m away at a lower cost than the true pose, and the next
+// predictions would extrapolate that speed. A well-constrained start sweep (a street) is believed: there a metre
+// is a start while driving. A degraded start while driving fails the check once: the next sweep confirms the
+// motion instead (the estimator keeps the retried sweep's own solution; if the next sweep, solved from where that
+// motion leads, lands within the same limits of it, the motion was real and tracking resumes from it).
 #include <Eigen/Geometry>
 
 namespace liwo {
@@ -14,6 +25,7 @@ struct SweepCheckConfig {
   double max_rotation_rad = 0.1;
   double retry_sigma_p_m = 0.05;  // the re-solve's constant-velocity prior, per sweep
   double retry_sigma_q_rad = 0.01;
+  bool check_start = true;  // check the sweep without a constant-velocity prediction against zero motion
 };
 
 struct SweepCheck {

@@ -38,6 +38,9 @@ struct SweepReport {
   // prediction, and whether it was too far, so the sweep was solved again from the prediction and not mapped.
   double prediction_deviation_m = 0.0;
   bool sweep_retried = false;
+  // Lidar mode: the sweep failed the check, but its solution continued the motion of the last retried sweep's own
+  // solution, which it thereby confirmed (a start while driving, sweep_check.hpp); it is mapped.
+  bool motion_confirmed = false;
   // liwo: squared whitened wheel-velocity residual at the end state (chi-square, 3 dof; 0 when not evaluated) and
   // whether the wheel is declared slipping after this sweep (then the next sweeps run without wheel terms).
   double wheel_chi2 = 0.0;
