@@ -319,12 +319,12 @@ SweepResult Estimator::processSweep(const Sweep& sweep) {
   return res;
 }
 
-// Lidar mode: the last retried sweep's own solution, continued at the motion it had from the end before it. If this
-// sweep, solved from there (tied to that solution by the consistency prior), lands within the check's limits of
-// where that motion predicts, the motion is real: a start while driving, seen by two sweeps in a row (a failed
+// Lidar mode: the last retried sweep's own solution, continued at the motion it had from the end before it. If
+// this sweep, solved from there (tied to that solution by the consistency prior), lands within the check's limits
+// of where that motion predicts, the motion is real: a start while driving, seen by two sweeps in a row (a failed
 // registration does not repeat itself at constant velocity). Then (b, e) hold that solution.
-bool Estimator::confirmPendingMotion(int64_t t_b_ns, int64_t t_e_ns, const RegistrationTerms& terms, StateBlocks& b,
-                                     StateBlocks& e, SweepReport& rep) {
+bool Estimator::confirmPendingMotion(int64_t t_b_ns, int64_t t_e_ns, const RegistrationTerms& terms,
+                                     StateBlocks& b, StateBlocks& e, SweepReport& rep) {
   if (pending_free_.t_ns <= pending_from_.t_ns) return false;
   const ConstantVelocityPrediction alt = predictConstantVelocity(pending_from_, pending_free_, t_b_ns, t_e_ns);
   RegistrationTerms t = terms;

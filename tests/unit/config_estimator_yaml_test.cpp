@@ -90,6 +90,13 @@ TEST(EstimatorConfigYaml, ParsesMapInsertionPlaneThicknessAndSweepCheck) {
   EXPECT_THROW(parseEstimatorConfig("map_insertion: {every_sweep: true}", "t.yaml"), std::exception);
 }
 
+TEST(EstimatorConfigYaml, ParsesTheLidarStartCheck) {
+  EXPECT_TRUE(EstimatorConfig{}.lidar_mode.check.check_start);  // on by default
+  EXPECT_FALSE(parseEstimatorConfig("lidar_mode: {check_start: false}", "t.yaml").lidar_mode.check.check_start);
+  EXPECT_TRUE(parseEstimatorConfig("lidar_mode: {check_start: true}", "t.yaml").lidar_mode.check.check_start);
+  EXPECT_THROW(parseEstimatorConfig("lidar_mode: {check_start: 1}", "t.yaml"), std::exception);
+}
+
 TEST(EstimatorConfigYaml, ErrorsNameTheKey) {
   EXPECT_NE(errorOf("lidar: {huber_m: -1}").find("t.yaml: lidar.huber_m: must be > 0"), std::string::npos);
   EXPECT_NE(errorOf("lidr: {huber_m: 1}").find("lidr: unknown key"), std::string::npos);

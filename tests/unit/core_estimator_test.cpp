@@ -50,9 +50,18 @@ double castRay(const Eigen::Vector3d& p, const Eigen::Vector3d& d) {
   return t;
 }
 
+// Forward at 6 m/s while yawing: 0.6 m per sweep, more than the lidar-mode check's 0.5 m (a start while driving).
+Eigen::Isometry3d fastPose(double t) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = so3::exp(Eigen::Vector3d(0, 0, 0.2 * t));
+  T.translation() = Eigen::Vector3d(6.0 * t - 8.0, 0.3 * t, 0.0);
+  return T;
+}
+
 // A 16-beam spinning sweep over [t0, t0 + 0.1 s], each point in the sensor frame of its own firing time; `rigid`
 // captures every point at the end pose instead (a motion-compensated sweep).
-Sweep makeSweep(uint64_t seq, double t0, bool rigid = false, double rigid_pose_t = -1.0) {
+Sweep makeSweep(uint64_t seq, double t0, bool rigid = false, double rigid_pose_t = -1.0,
+                Eigen::Isometry3d (*pose)(double) = truthPose) {
   Sweep s;
   s.seq = seq;
   s.t_begin_ns = static_cast<int64_t>(std::llround(t0 * 1e9));
@@ -61,7 +70,7 @@ Sweep makeSweep(uint64_t seq, double t0, bool rigid = false, double rigid_pose_t
   for (int i = 0; i < n_az; ++i) {
     const double frac = (i + 0.5) / n_az;
     const double t = rigid ? (rigid_pose_t >= 0 ? rigid_pose_t : t0 + 0.1) : t0 + 0.1 * frac;
-    const Eigen::Isometry3d T = truthPose(t);
+    const Eigen::Isometry3d T = pose(t);
     const double az = 2 * M_PI * frac;
     for (int b = 0; b < 16; ++b) {
       const double el = (-15.0 + 2.0 * b) * M_PI / 180.0;
@@ -191,6 +200,79 @@ TEST(Estimator, LidarModeReSolvesAJumpFromThePredictionAndKeepsItOutOfTheMap) {
       }
     }
     EXPECT_EQ(est.counters().sweeps_retried, check ? 1u : 0u);
+  }
+}
+
+// The same sweep as seen from `shift` (sensor frame) further: a registration that lands `shift` away.
+Sweep shifted(Sweep s, const Eigen::Vector3d& shift) {
+  for (Point& p : s.points) {
+    const Eigen::Vector3d q = p.xyz() - shift;
+    p.x = static_cast<float>(q.x());
+    p.y = static_cast<float>(q.y());
+    p.z = static_cast<float>(q.z());
+  }
+  return s;
+}
+
+TEST(Estimator, LidarModeChecksADegradedSecondSweepAtRestAgainstZeroMotion) {
+  // At rest; the second sweep registers 0.8 m away (as hills' second sweep does against the first sweep's map
+  // alone). It has no constant-velocity prediction, so it is checked against zero motion if its registration is
+  // degraded (here every sweep is: the threshold is set above any information; and the retry's prior is tight
+  // enough to hold in this well-constrained room, as the default one does in weak geometry). With the check it is
+  // re-solved at rest and kept out of the map, and the vehicle stays put; without it (check_start off, or before
+  // the check existed) the jump goes into the map, its 8 m/s becomes the next prediction and the track is lost.
+  for (const bool check : {true, false}) {
+    EstimatorConfig cfg;
+    cfg.solver.degenerate_min_eigenvalue = 1e12;
+    cfg.lidar_mode.check.retry_sigma_p_m = 1e-4;
+    cfg.lidar_mode.check.retry_sigma_q_rad = 1e-5;
+    cfg.lidar_mode.check.check_start = check;
+    Estimator est(cfg);
+    double worst = 0.0;
+    for (int k = 0; k < 8; ++k) {
+      Sweep s = makeSweep(static_cast<uint64_t>(k), 0.1 * k, true, 0.0);
+      if (k == 1) s = shifted(s, Eigen::Vector3d(-0.8, 0, 0));
+      const SweepResult r = est.processSweep(s);
+      ASSERT_TRUE(r.accepted) << k;
+      if (k == 1) {
+        EXPECT_EQ(r.report.sweep_retried, check);
+        if (check) EXPECT_GT(r.report.prediction_deviation_m, 0.5);
+        EXPECT_EQ(r.report.map_inserted, !check);
+      }
+      if (k >= 1) worst = std::max(worst, r.state.end.p.norm());  // the world is the first sweep's frame
+    }
+    if (check) {
+      EXPECT_LT(worst, 0.05);  // measured 5.6 mm
+      EXPECT_EQ(est.counters().sweeps_retried, 1u);
+    } else {
+      EXPECT_GT(worst, 0.5);  // measured 7.6 m
+    }
+  }
+}
+
+TEST(Estimator, LidarModeStartWhileDrivingIsConfirmedByTheNextSweep) {
+  // Started at 6 m/s (0.6 m per sweep). A degraded second sweep fails the zero-motion check and is retried; the
+  // next sweep, solved from where the retried sweep's own solution leads, confirms that motion, and tracking
+  // resumes. A well-constrained second sweep (the default threshold in this room) is believed at once. The retry's
+  // prior is tight enough to hold the wrong zero motion here, as it does in weak geometry.
+  for (const bool degraded : {true, false}) {
+    EstimatorConfig cfg;
+    if (degraded) cfg.solver.degenerate_min_eigenvalue = 1e12;
+    cfg.lidar_mode.check.retry_sigma_p_m = 1e-4;
+    cfg.lidar_mode.check.retry_sigma_q_rad = 1e-5;
+    Estimator est(cfg);
+    const Eigen::Isometry3d T0_inv = fastPose(0.1).inverse();
+    for (int k = 0; k < 12; ++k) {
+      const SweepResult r = est.processSweep(makeSweep(static_cast<uint64_t>(k), 0.1 * k, k == 0, -1.0, fastPose));
+      ASSERT_TRUE(r.accepted) << k;
+      if (k == 1) EXPECT_EQ(r.report.sweep_retried, degraded);
+      if (k >= 3) {
+        const Eigen::Isometry3d truth = T0_inv * fastPose(0.1 * k + 0.1);
+        EXPECT_LT((r.state.end.p - truth.translation()).norm(), 0.05) << "sweep " << k << " degraded " << degraded;
+      }
+    }
+    EXPECT_EQ(est.counters().sweeps_retried, degraded ? 1u : 0u);
+    EXPECT_EQ(est.counters().motions_confirmed, degraded ? 1u : 0u);
   }
 }
 

@@ -69,8 +69,8 @@ struct EstimatorCounters {
   uint64_t time_jumps = 0;
   uint64_t budget_stops = 0;
   uint64_t degraded_sweeps = 0;
-  uint64_t sweeps_retried = 0;  // lidar mode: re-solved from the prediction (SweepReport::sweep_retried)
-  uint64_t motions_confirmed = 0;  // lidar mode: a retried sweep's motion confirmed (SweepReport::motion_confirmed)
+  uint64_t sweeps_retried = 0;     // lidar mode: re-solved from the prediction (SweepReport::sweep_retried)
+  uint64_t motions_confirmed = 0;  // lidar mode: SweepReport::motion_confirmed
   uint64_t invalid_points = 0;
   uint64_t imu_rejected = 0;  // non-finite or non-monotonic samples
   uint64_t wheel_rejected = 0;
