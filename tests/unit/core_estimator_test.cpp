@@ -50,7 +50,7 @@ double castRay(const Eigen::Vector3d& p, const Eigen::Vector3d& d) {
   return t;
 }
 
-// Forward at 6 m/s while yawing: 0.6 m per sweep, more than the lidar-mode check's 0.5 m (a start while driving).
+// Forward at 6 m/s while yawing: 0.6 m per sweep, more than the lidar-mode check's 0.2 m (a start while driving).
 Eigen::Isometry3d fastPose(double t) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = so3::exp(Eigen::Vector3d(0, 0, 0.2 * t));
@@ -199,7 +199,14 @@ TEST(Estimator, LidarModeReSolvesAJumpFromThePredictionAndKeepsItOutOfTheMap) {
         EXPECT_LT((r.state.end.p - truth.translation()).norm(), 0.05) << k;
       }
     }
-    EXPECT_EQ(est.counters().sweeps_retried, check ? 1u : 0u);
+    // With the 0.2 m check the sweep after the jump is retried too (its prediction extrapolates the retried,
+    // partly pulled, pose); tracking is back from sweep 8 either way.
+    if (check) {
+      EXPECT_GE(est.counters().sweeps_retried, 1u);
+      EXPECT_LE(est.counters().sweeps_retried, 2u);
+    } else {
+      EXPECT_EQ(est.counters().sweeps_retried, 0u);
+    }
   }
 }
 

@@ -1,10 +1,13 @@
 #pragma once
 // Lidar mode: is a sweep's solution kinematically plausible next to its constant-velocity prediction? Over one
 // sweep (~0.1 s) a vehicle's motion departs from constant velocity by a·T²/2 (~2.5 cm at 5 m/s²), so an end pose
-// half a metre or more from the prediction is a wrong registration (a weak or aliased geometry: a row of identical
-// parked cars, a long wall), not motion. Such a sweep is solved again from the prediction with a tight motion
-// prior, and it does not go into the map: one failed sweep is caught and recovered instead of being extrapolated
-// by the next prediction (a 1 m jump predicts the next one) and written into the map.
+// 0.2 m or more from the prediction is a wrong registration (a weak or aliased geometry: a row of identical
+// parked cars, a long wall, open terrain), not motion. The limit was 0.5 m: in open terrain (hills) a sweep's
+// registration scatters by 0.06-0.35 m at rest, and below 0.5 m that scatter became the next prediction's speed
+// and grew (0.18, 0.32, 0.56 m per sweep) until the track was lost. Such a sweep is solved again from the
+// prediction with a tight motion prior, and it does not go into the map: one failed sweep is caught and recovered
+// instead of being extrapolated by the next prediction (a 1 m jump predicts the next one) and written into the
+// map.
 //
 // The sweep after the first (and the first after a time jump) has no constant-velocity prediction: it is predicted
 // at zero motion, and if its registration is degraded (translation information below
@@ -21,7 +24,7 @@
 namespace liwo {
 
 struct SweepCheckConfig {
-  double max_translation_m = 0.5;  // end pose vs prediction; 0 = no check
+  double max_translation_m = 0.2;  // end pose vs prediction; 0 = no check
   double max_rotation_rad = 0.1;
   double retry_sigma_p_m = 0.05;  // the re-solve's constant-velocity prior, per sweep
   double retry_sigma_q_rad = 0.01;
