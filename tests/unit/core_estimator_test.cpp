@@ -243,7 +243,9 @@ TEST(Estimator, LidarModeChecksADegradedSecondSweepAtRestAgainstZeroMotion) {
       ASSERT_TRUE(r.accepted) << k;
       if (k == 1) {
         EXPECT_EQ(r.report.sweep_retried, check);
-        if (check) EXPECT_GT(r.report.prediction_deviation_m, 0.5);
+        if (check) {
+          EXPECT_GT(r.report.prediction_deviation_m, 0.5);
+        }
         EXPECT_EQ(r.report.map_inserted, !check);
       }
       if (k >= 1) worst = std::max(worst, r.state.end.p.norm());  // the world is the first sweep's frame
@@ -272,7 +274,9 @@ TEST(Estimator, LidarModeStartWhileDrivingIsConfirmedByTheNextSweep) {
     for (int k = 0; k < 12; ++k) {
       const SweepResult r = est.processSweep(makeSweep(static_cast<uint64_t>(k), 0.1 * k, k == 0, -1.0, fastPose));
       ASSERT_TRUE(r.accepted) << k;
-      if (k == 1) EXPECT_EQ(r.report.sweep_retried, degraded);
+      if (k == 1) {
+        EXPECT_EQ(r.report.sweep_retried, degraded);
+      }
       if (k >= 3) {
         const Eigen::Isometry3d truth = T0_inv * fastPose(0.1 * k + 0.1);
         EXPECT_LT((r.state.end.p - truth.translation()).norm(), 0.05) << "sweep " << k << " degraded " << degraded;
