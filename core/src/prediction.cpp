@@ -50,25 +50,22 @@ NavState predictStateAt(const NavState& from, std::span<const ImuSample> imu, st
   return predictEnd(from, pre, gravity_w, use_wheel);
 }
 
-Eigen::Isometry3d predictPoseAt(const NavState& from, std::span<const ImuSample> imu,
-                                std::span<const WheelSample> wheel, int64_t t_ns, const Eigen::Vector3d& gravity_w,
-                                const Eigen::Isometry3d& T_imu_wheel, bool use_wheel) {
-  const NavState x = predictStateAt(from, imu, wheel, t_ns, gravity_w, T_imu_wheel, use_wheel);
+Eigen::Isometry3d poseOf(const NavState& x) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.linear() = x.q.normalized().toRotationMatrix();
   T.translation() = x.p;
   return T;
 }
 
+Eigen::Isometry3d predictPoseAt(const NavState& from, std::span<const ImuSample> imu,
+                                std::span<const WheelSample> wheel, int64_t t_ns, const Eigen::Vector3d& gravity_w,
+                                const Eigen::Isometry3d& T_imu_wheel, bool use_wheel) {
+  return poseOf(predictStateAt(from, imu, wheel, t_ns, gravity_w, T_imu_wheel, use_wheel));
+}
+
 ConstantVelocityPrediction predictConstantVelocity(const NavState& prev_end, const NavState& last_end,
                                                    int64_t t_begin_ns, int64_t t_end_ns) {
-  const auto pose = [](const NavState& x) {
-    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-    T.linear() = x.q.normalized().toRotationMatrix();
-    T.translation() = x.p;
-    return T;
-  };
-  const Eigen::Isometry3d T_rel = pose(prev_end).inverse() * pose(last_end);
+  const Eigen::Isometry3d T_rel = poseOf(prev_end).inverse() * poseOf(last_end);
   const double dt_prev = static_cast<double>(last_end.t_ns - prev_end.t_ns);
   const auto scaled = [&](double k) {
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -76,7 +73,8 @@ ConstantVelocityPrediction predictConstantVelocity(const NavState& prev_end, con
     T.translation() = k * T_rel.translation();
     return T;
   };
-  const Eigen::Isometry3d T_b = pose(last_end) * scaled(static_cast<double>(t_begin_ns - last_end.t_ns) / dt_prev);
+  const Eigen::Isometry3d T_b =
+      poseOf(last_end) * scaled(static_cast<double>(t_begin_ns - last_end.t_ns) / dt_prev);
   const Eigen::Isometry3d T_be = scaled(static_cast<double>(t_end_ns - t_begin_ns) / dt_prev);
   const Eigen::Isometry3d T_e = T_b * T_be;
   ConstantVelocityPrediction out;

@@ -165,13 +165,6 @@ Eigen::Isometry3d poseOf(const StateBlocks& s) {
   return T;
 }
 
-Eigen::Isometry3d poseOf(const NavState& s) {
-  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  T.linear() = s.q.normalized().toRotationMatrix();
-  T.translation() = s.p;
-  return T;
-}
-
 RegistrationWorkspace::RegistrationWorkspace(const EstimatorConfig& cfg)
     : points({}, cfg.lidar.huber_m), inertial_terms(lm) {
   const std::size_t max_keys = cfg.preprocess.max_keypoints > 0 ? cfg.preprocess.max_keypoints : 4096;

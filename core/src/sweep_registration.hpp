@@ -15,6 +15,7 @@
 #include "liwo/core/lm_solver.hpp"
 #include "liwo/core/motion_prior_factor.hpp"
 #include "liwo/core/point_to_plane.hpp"
+#include "liwo/core/prediction.hpp"
 #include "liwo/core/preintegration.hpp"
 
 namespace liwo {
@@ -41,8 +42,7 @@ struct CachedPlane {
   bool usable;  // the search found a plane that passed the neighbour count and planarity checks
 };
 
-Eigen::Isometry3d poseOf(const StateBlocks& s);
-Eigen::Isometry3d poseOf(const NavState& s);
+Eigen::Isometry3d poseOf(const StateBlocks& s);  // poseOf(const NavState&) is prediction.hpp's
 
 // World point of a keypoint for the current estimate (lerp + slerp, eq. 3).
 inline Eigen::Vector3d toWorld(const Keypoint& k, const Eigen::Vector3d& pb, const Eigen::Quaterniond& qb,

@@ -13,6 +13,9 @@
 
 namespace liwo {
 
+// The pose of a state's IMU in the world (rotation normalised).
+Eigen::Isometry3d poseOf(const NavState& x);
+
 // End state at preint.tEndNs() from prev_end (which must be at preint.tBeginNs()).
 NavState predictEnd(const NavState& prev_end, const Preintegration& preint, const Eigen::Vector3d& gravity_w,
                     bool use_wheel = true);
