@@ -189,8 +189,7 @@ Dataset openKaistDataset(const fs::path& dir, std::optional<double> cut_azimuth_
   if (files->empty()) throw std::runtime_error(vlp.string() + ": no <stamp_ns>.bin files");
   std::sort(files->begin(), files->end());
   ds.sweep_count = files->size();
-  ds.cut_azimuth_deg = cut_azimuth_deg.value_or(0.0);
-  auto cutter = std::make_shared<RotationCutter>(files, ds.cut_azimuth_deg);
+  auto cutter = std::make_shared<RotationCutter>(files, cut_azimuth_deg.value_or(0.0));
   ds.next_sweep = [cutter](Sweep& out) { return cutter->next(out); };
   return ds;
 }

@@ -191,8 +191,7 @@ Dataset openNcltDataset(const fs::path& dir, std::optional<double> cut_azimuth_d
   }
 
   if (const auto hits = findLidar(dir, "velodyne_hits.bin")) {
-    ds.cut_azimuth_deg = cut_azimuth_deg.value_or(0.0);
-    auto src = std::make_shared<HitsSweeps>(*hits, ds.cut_azimuth_deg);
+    auto src = std::make_shared<HitsSweeps>(*hits, cut_azimuth_deg.value_or(0.0));
     ds.next_sweep = [src](Sweep& out) { return src->next(out); };
   } else if (const auto sync = findLidar(dir, "velodyne_sync")) {
     auto files = std::make_shared<std::vector<fs::path>>();

@@ -48,8 +48,7 @@ struct Dataset {
   std::string ground_truth_source;
   // Streams the LiDAR sweeps (LiDAR frame, per-point times) in time order; false at the end.
   std::function<bool(Sweep&)> next_sweep;
-  std::size_t sweep_count = 0;   // 0 when not known in advance
-  double cut_azimuth_deg = 0.0;  // where next_sweep cuts the rotations (clockwise LiDAR azimuth)
+  std::size_t sweep_count = 0;  // 0 when not known in advance
 };
 
 // KAIST Complex Urban: calibration/{Vehicle2IMU,Vehicle2LeftVLP,EncoderParameter}.txt,
